@@ -1,0 +1,101 @@
+// The transport: the orchestrator is the hub. It binds one ZeroMQ ROUTER socket; the DEM
+// server and the fluid backend each connect a DEALER whose routing id is its role name
+// ("dem", "fluid"). The hub forwards frames between them without re-encoding (so a
+// recording is a byte copy) and sends its own Control messages. docs/transport.md says why.
+//
+// Liveness: ZMTP heartbeats (ZMQ_HEARTBEAT_IVL / _TIMEOUT / _TTL) close a connection whose
+// peer stopped answering; a socket monitor turns disconnects into PeerGone errors (the hub
+// maps a connection to its peer through the file descriptor a peer's first message came in
+// on). Progress: every receive has a deadline, polled in short slices.
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bedsim/wire/error.hpp"
+#include "bedsim/wire/message.hpp"
+
+namespace bedsim::wire {
+
+struct ChannelOptions {
+  int heartbeat_interval_ms = 1000;  ///< ZMQ_HEARTBEAT_IVL
+  int heartbeat_timeout_ms = 5000;   ///< ZMQ_HEARTBEAT_TIMEOUT (and TTL)
+  int linger_ms = 2000;              ///< ZMQ_LINGER: finite, so the last reply is delivered
+  int poll_slice_ms = 50;            ///< receives poll in slices of this length
+};
+
+/// Endpoint helpers. ipc endpoints live in a private directory (created with mode 0700);
+/// tcp endpoints bind to 127.0.0.1 unless an address is given.
+/// Throws WireError(Io) if the directory cannot be created or is not private, or if the
+/// socket path exceeds the ipc path limit (107 bytes on Linux).
+std::string ipc_endpoint(const std::string& private_dir, const std::string& name);
+std::string tcp_endpoint(const std::string& address = "127.0.0.1", int port = 0);
+
+/// A message as received: who sent it, its raw bytes, and (once parsed) the envelope.
+struct Frame {
+  pb::Role from = pb::ROLE_UNSPECIFIED;
+  std::string bytes;
+};
+
+/// The orchestrator's socket.
+class Hub {
+ public:
+  /// Binds `endpoint`. For tcp with port 0 the bound endpoint is reported by endpoint().
+  Hub(const std::string& endpoint, ChannelOptions options = {});
+  ~Hub();
+  Hub(const Hub&) = delete;
+  Hub& operator=(const Hub&) = delete;
+
+  /// The endpoint actually bound (resolves tcp port 0).
+  const std::string& endpoint() const;
+
+  /// Waits at most `timeout` for the next message from any peer and returns its raw bytes.
+  /// Throws Timeout, PeerGone (naming the role that disconnected) or Protocol (unknown
+  /// routing id).
+  Frame receive(std::chrono::milliseconds timeout);
+
+  /// Sends raw bytes to a connected peer (a forward: no re-encoding).
+  void send_bytes(pb::Role to, const std::string& bytes);
+  /// Stamps version, the hub's sequence number, sender = orchestrator, receiver, and sends.
+  void send(pb::Role to, pb::Envelope& envelope);
+
+  /// True once the peer has sent at least one message and has not disconnected since.
+  bool connected(pb::Role role) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// A DEM server's or a fluid backend's socket.
+class Peer {
+ public:
+  /// Connects to the hub at `endpoint` with routing id role_name(role).
+  Peer(const std::string& endpoint, pb::Role role, ChannelOptions options = {});
+  ~Peer();
+  Peer(const Peer&) = delete;
+  Peer& operator=(const Peer&) = delete;
+
+  pb::Role role() const;
+
+  /// Stamps version, sequence, sender = role() and receiver, serializes and sends.
+  /// The envelope keeps its payload, so callers reuse one envelope across steps.
+  void send(pb::Envelope& envelope, pb::Role to);
+
+  /// Receives into `envelope` (cleared first). Throws Timeout, PeerGone, Malformed (bytes
+  /// that do not parse), VersionMismatch (another protocol version) or Remote (an Error
+  /// payload, with its code and message).
+  void receive(pb::Envelope& envelope, std::chrono::milliseconds timeout);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Parses bytes into `envelope` (cleared first); throws Malformed or VersionMismatch.
+void parse_envelope(const std::string& bytes, pb::Envelope& envelope);
+
+}  // namespace bedsim::wire

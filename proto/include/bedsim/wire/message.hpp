@@ -1,0 +1,39 @@
+// Helpers around the Envelope: naming payloads, checking versions and array lengths.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "bedsim/proto/coupling.pb.h"
+
+namespace bedsim::wire {
+
+namespace pb = ::bedsim::coupling::v1;
+
+/// The protocol version this build speaks (coupling.proto, PROTOCOL_VERSION_CURRENT).
+inline constexpr std::uint32_t kProtocolVersion = pb::PROTOCOL_VERSION_CURRENT;
+
+/// "dem", "fluid", "orchestrator" (also the ZeroMQ routing id of each peer).
+const char* role_name(pb::Role role);
+/// Inverse of role_name; ROLE_UNSPECIFIED for anything else.
+pb::Role role_from_name(const std::string& name);
+/// Name of the payload case, e.g. "particle_to_fluid", "none" when unset.
+const char* payload_name(const pb::Envelope& envelope);
+
+/// Throws WireError(ArrayLength) naming the message, the field, its length and the expected
+/// length if any array of a ParticleToFluid / FluidToParticle / MeshDescription does not hold
+/// exactly the values the cell count requires (optional arrays may also be empty).
+void check_array_lengths(const pb::Envelope& envelope, std::uint64_t cell_count);
+
+/// Throws WireError(VersionMismatch / SchemaMismatch / CaseMismatch) if a Hello does not
+/// match ours; the message names both values and which side is which.
+void check_hello(const pb::Hello& theirs, const std::string& our_case_hash);
+
+/// Fills a Hello for this build.
+void fill_hello(pb::Hello& hello, pb::Role role, const std::string& program,
+                const std::string& case_hash);
+
+/// SHA-256 (hex, lower case) of a byte string, e.g. of the resolved case text.
+std::string sha256_hex(const std::string& bytes);
+
+}  // namespace bedsim::wire

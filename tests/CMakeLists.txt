@@ -1,0 +1,21 @@
+# Unit tests (label "unit": also run under the sanitizers) and integration tests (label
+# "integration": real processes over the wire). Each tests/<module>/CMakeLists.txt calls
+# bedsim_add_tests(NAME LABEL LIBS...) for its *_test.cpp files.
+function(bedsim_add_tests name label)
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+  set(exe bedsim_${name}_tests)
+  add_executable(${exe} ${srcs})
+  target_link_libraries(${exe} PRIVATE GTest::gtest GTest::gtest_main ${ARGN})
+  target_compile_definitions(${exe} PRIVATE BEDSIM_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+                                            BEDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  bedsim_target_options(${exe})
+  gtest_discover_tests(${exe} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+file(GLOB BEDSIM_TEST_MODULES LIST_DIRECTORIES true CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(dir ${BEDSIM_TEST_MODULES})
+  if(IS_DIRECTORY ${dir} AND EXISTS ${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()

@@ -1,0 +1,1 @@
+bedsim_add_tests(proto unit bedsim_wire)
