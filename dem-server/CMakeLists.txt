@@ -6,6 +6,9 @@ foreach(room ${BEDSIM_DEM_ROOMS})
   list(APPEND BEDSIM_DEM_SRCS ${room_srcs})
 endforeach()
 
+if(NOT BEDSIM_DEM_SRCS)
+  return()
+endif()
 add_library(bedsim_dem STATIC ${BEDSIM_DEM_SRCS})
 target_include_directories(bedsim_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(bedsim_dem PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX fmt::fmt spdlog::spdlog

@@ -1,1 +1,0 @@
-bedsim_add_tests(proto unit bedsim_wire)
