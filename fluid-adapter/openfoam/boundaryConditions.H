@@ -138,13 +138,14 @@ inline wordList enthalpyBoundaryTypes(const volScalarField& T)
         {
             types[patchi] = patchType;
         }
+        else if (isA<mixedFvPatchScalarField>(Tp))
+        {
+            // Before fixesValue(): a mixed patch reports that it fixes a value
+            types[patchi] = mixedFvPatchScalarField::typeName;
+        }
         else if (Tp.fixesValue())
         {
             types[patchi] = fixedValueFvPatchScalarField::typeName;
-        }
-        else if (isA<mixedFvPatchScalarField>(Tp))
-        {
-            types[patchi] = mixedFvPatchScalarField::typeName;
         }
         else if (isA<fixedGradientFvPatchScalarField>(Tp))
         {

@@ -139,8 +139,9 @@ inline autoPtr<Time> resumedTime
     }
     dictionary controlDict(is);
     controlDict.set("startFrom", word("startTime"));
-    controlDict.set("startTime", state.time);
-    controlDict.set("deltaT", state.deltaT);
+    // As tokens: dictionary::set(key, scalar) goes through text with 6 digits
+    controlDict.set(new primitiveEntry("startTime", token(state.time)));
+    controlDict.set(new primitiveEntry("deltaT", token(state.deltaT)));
 
     return autoPtr<Time>::New
     (

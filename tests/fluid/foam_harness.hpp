@@ -209,6 +209,7 @@ class FoamCase {
  public:
   FoamCase(const fs::path& scratch, const std::string& name, const CaseSettings& settings)
       : dir_(scratch / "case") {
+    fs::create_directories(scratch);
     fs::copy(fs::path(BEDSIM_SOURCE_DIR) / "cases" / name / "openfoam", dir_,
              fs::copy_options::recursive);
     write_settings(settings);
@@ -248,9 +249,13 @@ class FoamCase {
 class DemDummy {
  public:
   explicit DemDummy(const fs::path& scratch, const std::string& case_hash = "test-case-hash")
-      : hub_(wire::ipc_endpoint((scratch / "ipc").string(), "hub")), case_hash_(case_hash) {}
+      : hub_(wire::ipc_endpoint(made(scratch) + "/ipc", "hub")), case_hash_(case_hash) {}
 
   const std::string& endpoint() const { return hub_.endpoint(); }
+  static std::string made(const fs::path& dir) {
+    fs::create_directories(dir);
+    return dir.string();
+  }
   const std::string& case_hash() const { return case_hash_; }
   wire::Hub& hub() { return hub_; }
 

@@ -1,0 +1,137 @@
+// bedsimFoam's checkpoint: a run stopped after a CHECKPOINT and resumed with -resumeFrom must
+// continue exactly as the uninterrupted run, bit for bit (same build, same inputs).
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "foam_harness.hpp"
+#include "gas_reference.hpp"
+
+namespace bedsim::test {
+namespace {
+
+constexpr double kDiameter = 0.003;  // m, spheres
+constexpr double kParticleT = 298.15;
+constexpr double kHeatCoefficient = 3.2e4;  // W/(m^3 K)
+
+// The DEM side's input for step k: a voidage that varies in space and time (a bed that
+// breathes), drag from the last answer, heat exchange with particles at 298 K.
+pb::ParticleToFluid bed_input(const pb::MeshDescription& mesh, const pb::FluidToParticle& last,
+                              std::uint64_t k) {
+  const int n = static_cast<int>(mesh.cell_count());
+  const double t = 1e-3 * static_cast<double>(k);
+  pb::ParticleToFluid input = uniform_input(static_cast<std::size_t>(n), k, t, 1.0);
+  const double V_p = kPi * kDiameter * kDiameter * kDiameter / 6.0;
+  const double A = kPi * kDiameter * kDiameter / 4.0;
+  for (int c = 0; c < n; ++c) {
+    const double z = mesh.centres(3 * c + 2);
+    const double eps = 0.45 + 0.05 * std::sin(100.0 * z + 200.0 * t);
+    input.set_voidage(c, eps);
+    if (k == 0) continue;
+    const double speed = std::hypot(last.velocity(3 * c), last.velocity(3 * c + 1),
+                                    last.velocity(3 * c + 2));
+    const double beta =
+        particle_beta(last.density(c), last.viscosity(c), eps, speed, kDiameter, 1.0, 1.0, A);
+    input.set_drag_coefficient(c, (1.0 - eps) * beta / V_p);
+    input.set_heat_coefficient(c, kHeatCoefficient);
+    input.set_heat_coefficient_temperature(c, kHeatCoefficient * kParticleT);
+  }
+  return input;
+}
+
+// Two answers are the same bit for bit (every array, every diagnostic).
+::testing::AssertionResult bit_identical(const pb::FluidToParticle& a, const pb::FluidToParticle& b) {
+  const auto same = [](const google::protobuf::RepeatedField<double>& x,
+                       const google::protobuf::RepeatedField<double>& y) {
+    return x.size() == y.size() &&
+           std::memcmp(x.data(), y.data(), sizeof(double) * static_cast<std::size_t>(x.size())) == 0;
+  };
+  if (!same(a.velocity(), b.velocity())) return ::testing::AssertionFailure() << "velocity";
+  if (!same(a.temperature(), b.temperature())) return ::testing::AssertionFailure() << "temperature";
+  if (!same(a.density(), b.density())) return ::testing::AssertionFailure() << "density";
+  if (!same(a.pressure_gradient(), b.pressure_gradient())) {
+    return ::testing::AssertionFailure() << "pressure_gradient";
+  }
+  for (const auto& [key, value] : a.diagnostics()) {
+    const auto other = b.diagnostics().find(key);
+    if (other == b.diagnostics().end() || std::memcmp(&value, &other->second, sizeof value) != 0) {
+      return ::testing::AssertionFailure() << "diagnostic " << key;
+    }
+  }
+  return ::testing::AssertionSuccess();
+}
+
+// Runs steps 0..last uninterrupted, then 0..checkpoint + CHECKPOINT + STOP, then resumes
+// and runs checkpoint+1..last; every answer after the resume must be bit-identical.
+void expect_bit_identical_resume(int ranks, std::uint64_t last_step, std::uint64_t checkpoint_step) {
+  ScratchDir scratch;
+  const auto prepare = [ranks](const FoamCase& foam_case) {
+    foam_case.block_mesh();
+    if (ranks > 1) foam_case.decompose();
+  };
+  std::vector<pb::FluidToParticle> reference;
+  {
+    FoamCase foam_case(scratch.path() / "a", "demo", CaseSettings{});
+    prepare(foam_case);
+    DemDummy dem(scratch.path() / "a");
+    auto fluid = start_bedsim_foam(foam_case, dem, ranks);
+    dem.handshake();
+    pb::FluidToParticle last;
+    for (std::uint64_t k = 0; k <= last_step; ++k) {
+      last = dem.step(bed_input(dem.mesh(), last, k));
+      reference.push_back(last);
+    }
+    dem.control(pb::Control::KIND_STOP);
+    ASSERT_EQ(fluid->wait(milliseconds(60000)), std::optional<int>(0)) << fluid->log();
+  }
+
+  const fs::path checkpoint = scratch.path() / "checkpoint";
+  FoamCase foam_case(scratch.path() / "b", "demo", CaseSettings{});
+  prepare(foam_case);
+  {
+    DemDummy dem(scratch.path() / "b");
+    auto fluid = start_bedsim_foam(foam_case, dem, ranks);
+    dem.handshake();
+    pb::FluidToParticle last;
+    for (std::uint64_t k = 0; k <= checkpoint_step; ++k) {
+      last = dem.step(bed_input(dem.mesh(), last, k));
+      ASSERT_TRUE(bit_identical(last, reference[k])) << "before the checkpoint, step " << k;
+    }
+    dem.control(pb::Control::KIND_CHECKPOINT, checkpoint.string());
+    dem.control(pb::Control::KIND_STOP);
+    ASSERT_EQ(fluid->wait(milliseconds(60000)), std::optional<int>(0)) << fluid->log();
+  }
+  ASSERT_TRUE(fs::exists(checkpoint / "bedsimFoamState"));
+
+  DemDummy dem(scratch.path() / "c");
+  auto fluid = start_bedsim_foam(foam_case, dem, ranks, {"-resumeFrom", checkpoint.string()});
+  dem.handshake();
+  pb::FluidToParticle last = reference[checkpoint_step];
+  for (std::uint64_t k = checkpoint_step + 1; k <= last_step; ++k) {
+    last = dem.step(bed_input(dem.mesh(), last, k));
+    EXPECT_TRUE(bit_identical(last, reference[k])) << "after the resume, step " << k;
+  }
+  dem.control(pb::Control::KIND_STOP);
+  EXPECT_EQ(fluid->wait(milliseconds(60000)), std::optional<int>(0)) << fluid->log();
+}
+
+TEST(FluidCheckpoint, ResumedRunContinuesBitForBit) {
+  // Scenario: a heated, breathing bed runs 30 steps uninterrupted. A second run stops after
+  // step 12 with a CHECKPOINT, a third resumes from it (-resumeFrom) and runs steps 13-30 on
+  // the same inputs. Every answer of the resumed run is bit-identical to the uninterrupted
+  // run's (the Crank-Nicolson history, old-time levels and time steps all restored).
+  BEDSIM_REQUIRE_FOAM();
+  expect_bit_identical_resume(1, 30, 12);
+}
+
+TEST(FluidCheckpoint, ResumedParallelRunContinuesBitForBit) {
+  // Scenario: the same on two ranks (each rank writes and reads its own part of the
+  // checkpoint): 12 steps uninterrupted against 6 + checkpoint + resume + 6.
+  BEDSIM_REQUIRE_FOAM();
+  expect_bit_identical_resume(2, 12, 6);
+}
+
+}  // namespace
+}  // namespace bedsim::test

@@ -1,0 +1,98 @@
+// bedsimFoam in parallel: the same bed run serially and decomposed on two ranks under mpirun
+// (rank 0 holds the socket, gathers and scatters the fields) must reach the same steady
+// state within solver tolerance.
+#include <cmath>
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "foam_harness.hpp"
+#include "gas_reference.hpp"
+
+namespace bedsim::test {
+namespace {
+
+constexpr double kVoidage = 0.4;
+constexpr double kDiameter = 0.003;         // m, spheres
+constexpr double kParticleT = 298.15;       // K
+constexpr double kHeatCoefficient = 3.2e4;  // W/(m^3 K)
+
+struct BedResult {
+  pb::MeshDescription mesh;
+  pb::FluidToParticle last;
+};
+
+// The heated bed of the energy test, `ranks` ranks, `steps` steps of 1 ms.
+BedResult run_heated_bed(int ranks, int steps) {
+  ScratchDir scratch;
+  FoamCase foam_case(scratch.path(), "demo", CaseSettings{});
+  foam_case.block_mesh();
+  if (ranks > 1) foam_case.decompose();
+  DemDummy dem(scratch.path());
+  auto fluid = start_bedsim_foam(foam_case, dem, ranks);
+  BedResult result;
+  result.mesh = dem.handshake();
+
+  const double V_p = kPi * kDiameter * kDiameter * kDiameter / 6.0;
+  const double A = kPi * kDiameter * kDiameter / 4.0;
+  const int n = static_cast<int>(dem.cells());
+  pb::FluidToParticle out = dem.step(uniform_input(dem.cells(), 0, 0.0, kVoidage));
+  for (int k = 1; k <= steps; ++k) {
+    pb::ParticleToFluid input = uniform_input(dem.cells(), k, k * 1e-3, kVoidage);
+    for (int c = 0; c < n; ++c) {
+      const double speed = std::hypot(out.velocity(3 * c), out.velocity(3 * c + 1),
+                                      out.velocity(3 * c + 2));
+      const double beta = particle_beta(out.density(c), out.viscosity(c), kVoidage, speed,
+                                        kDiameter, 1.0, 1.0, A);
+      input.set_drag_coefficient(c, (1.0 - kVoidage) * beta / V_p);
+      input.set_heat_coefficient(c, kHeatCoefficient);
+      input.set_heat_coefficient_temperature(c, kHeatCoefficient * kParticleT);
+    }
+    out = dem.step(input);
+  }
+  dem.control(pb::Control::KIND_STOP);
+  EXPECT_EQ(fluid->wait(milliseconds(60000)), std::optional<int>(0)) << fluid->log();
+  result.last = out;
+  return result;
+}
+
+TEST(FluidParallel, TwoRanksReachTheSerialSteadyState) {
+  // Scenario: the heated fixed bed of the energy test (drag and heat exchange recomputed by
+  // the DEM side every step) is run serially and on two ranks (decomposePar, simple 1 x 1 x
+  // 2, mpirun). After 120 steps of 1 ms, both at steady state, the pressure drop and the
+  // outlet temperature agree to 1e-6 relative; so do the mesh the DEM is told about and the
+  // mass flows.
+  BEDSIM_REQUIRE_FOAM();
+  const BedResult serial = run_heated_bed(1, 120);
+  const BedResult parallel = run_heated_bed(2, 120);
+
+  ASSERT_EQ(serial.mesh.cell_count(), parallel.mesh.cell_count());
+  double volume_serial = 0.0, volume_parallel = 0.0;
+  for (int c = 0; c < serial.mesh.volumes_size(); ++c) {
+    volume_serial += serial.mesh.volumes(c);
+    volume_parallel += parallel.mesh.volumes(c);
+  }
+  EXPECT_NEAR(volume_parallel, volume_serial, 1e-12 * volume_serial);
+  ASSERT_EQ(serial.mesh.patches_size(), parallel.mesh.patches_size());
+  for (int p = 0; p < serial.mesh.patches_size(); ++p) {
+    EXPECT_EQ(parallel.mesh.patches(p).name(), serial.mesh.patches(p).name());
+    EXPECT_EQ(parallel.mesh.patches(p).face_count(), serial.mesh.patches(p).face_count());
+    EXPECT_NEAR(parallel.mesh.patches(p).area(), serial.mesh.patches(p).area(), 1e-12);
+  }
+  // Every voxel of the box lies in a cell, in both numberings.
+  for (int v = 0; v < parallel.mesh.lattice().cell_size(); ++v) {
+    ASSERT_GE(parallel.mesh.lattice().cell(v), 0) << "voxel " << v;
+    ASSERT_GE(serial.mesh.lattice().cell(v), 0) << "voxel " << v;
+  }
+
+  for (const char* key : {"dp_inlet_outlet", "T_out", "mass_flow_out", "H_out"}) {
+    const double s = diagnostic(serial.last, key);
+    const double p = diagnostic(parallel.last, key);
+    std::printf("%-16s serial %.12g, 2 ranks %.12g, relative difference %.2e\n", key, s, p,
+                std::fabs(p / s - 1.0));
+    EXPECT_NEAR(p, s, 1e-6 * std::fabs(s)) << key;
+  }
+}
+
+}  // namespace
+}  // namespace bedsim::test
