@@ -11,7 +11,7 @@ if(NOT BEDSIM_DEM_SRCS)
 endif()
 add_library(bedsim_dem STATIC ${BEDSIM_DEM_SRCS})
 target_include_directories(bedsim_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(bedsim_dem PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX fmt::fmt spdlog::spdlog
+target_link_libraries(bedsim_dem PUBLIC bedsim_config Eigen3::Eigen OpenMP::OpenMP_CXX fmt::fmt spdlog::spdlog
                                         tomlplusplus::tomlplusplus)
 # Determinism and IEEE semantics: no fast-math, no contraction across statements.
 target_compile_options(bedsim_dem PUBLIC -fno-fast-math -ffp-contract=off)

@@ -4,7 +4,7 @@ list(FILTER BEDSIM_ORCH_SRCS EXCLUDE REGEX "/main\\.cpp$")
 if(BEDSIM_ORCH_SRCS)
   add_library(bedsim_orch STATIC ${BEDSIM_ORCH_SRCS})
   target_include_directories(bedsim_orch PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(bedsim_orch PUBLIC bedsim_wire tomlplusplus::tomlplusplus fmt::fmt
+  target_link_libraries(bedsim_orch PUBLIC bedsim_wire bedsim_config tomlplusplus::tomlplusplus fmt::fmt
                                            spdlog::spdlog CLI11::CLI11)
   bedsim_target_options(bedsim_orch)
   add_executable(bedsim ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)

@@ -37,6 +37,8 @@ target_link_libraries(bedsim_proto_gen PUBLIC protobuf::libprotobuf)
 set_target_properties(bedsim_proto_gen PROPERTIES POSITION_INDEPENDENT_CODE ON)
 bedsim_sanitize(bedsim_proto_gen)
 
+add_subdirectory(config)
+
 file(GLOB BEDSIM_WIRE_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 if(NOT BEDSIM_WIRE_SRCS)
   return()

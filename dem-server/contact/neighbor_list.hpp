@@ -1,0 +1,90 @@
+// Broad phase: a uniform cell grid over bounding spheres and a Verlet half list with a skin.
+//
+// The list holds every pair (i, j), i < j, whose bounding spheres come closer than the skin
+// when it is built. It stays valid while no particle has moved more than half the skin since
+// (the caller checks needs_rebuild). Pairs are stored in CSR form by i, sorted by j, with a
+// reverse index (pairs where a particle is the second member, sorted by i), so per-particle
+// sums run in a fixed order whatever the thread count: results are bit-identical across
+// thread counts, and unchanged by when the list is rebuilt (pairs not in contact add +0).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "engine/math.hpp"
+
+namespace bedsim::dem {
+
+class NeighborList {
+ public:
+  /// Builds the list. [in] x: centres (m), radius: bounding radii (m), skin (m),
+  /// lo/hi: the grid box (m; particles outside are binned into the boundary cells).
+  void build(const std::vector<Vec3>& x, const std::vector<double>& radius, double skin,
+             const Vec3& lo, const Vec3& hi);
+
+  /// True when some particle moved more than skin/2 since the last build (or never built, or
+  /// the particle count changed).
+  bool needs_rebuild(const std::vector<Vec3>& x) const;
+
+  std::size_t particle_count() const { return offset_.empty() ? 0 : offset_.size() - 1; }
+  std::size_t pair_count() const { return second_.size(); }
+  double skin() const { return skin_; }
+  std::uint64_t builds() const { return builds_; }
+
+  /// Pairs of particle i as first member: indices [begin(i), end(i)) into second().
+  std::uint32_t begin(std::size_t i) const { return offset_[i]; }
+  std::uint32_t end(std::size_t i) const { return offset_[i + 1]; }
+  const std::vector<std::uint32_t>& first() const { return first_; }
+  const std::vector<std::uint32_t>& second() const { return second_; }
+  /// Pairs where particle i is the second member: reverse_pairs()[rbegin(i) .. rend(i)).
+  std::uint32_t rbegin(std::size_t i) const { return rev_offset_[i]; }
+  std::uint32_t rend(std::size_t i) const { return rev_offset_[i + 1]; }
+  const std::vector<std::uint32_t>& reverse_pairs() const { return rev_pair_; }
+
+  /// Carries per-pair data from the previous list into the current one: for every pair kept,
+  /// new_data[p_new] = old_data[p_old]; new pairs get `fresh`. [in] old list and data.
+  template <class T>
+  static void transfer(const NeighborList& old_list, const std::vector<T>& old_data,
+                       const NeighborList& new_list, std::vector<T>& new_data, const T& fresh);
+
+  /// Serialization for checkpoints (the list is part of the state that resume restores).
+  const std::vector<Vec3>& reference_positions() const { return x_ref_; }
+  void restore(std::vector<std::uint32_t> offset, std::vector<std::uint32_t> second,
+               std::vector<Vec3> x_ref, double skin, std::uint64_t builds);
+  const std::vector<std::uint32_t>& offsets() const { return offset_; }
+
+ private:
+  void finish();  // first_ and the reverse index from offset_ / second_
+
+  std::vector<std::uint32_t> offset_;      // N + 1
+  std::vector<std::uint32_t> second_;      // pairs
+  std::vector<std::uint32_t> first_;       // pairs
+  std::vector<std::uint32_t> rev_offset_;  // N + 1
+  std::vector<std::uint32_t> rev_pair_;    // pairs
+  std::vector<Vec3> x_ref_;                // centres at the last build
+  double skin_ = 0.0;
+  std::uint64_t builds_ = 0;
+  // Grid scratch, kept to avoid allocation per build.
+  std::vector<std::uint32_t> cell_start_, cell_particles_, particle_cell_;
+};
+
+template <class T>
+void NeighborList::transfer(const NeighborList& old_list, const std::vector<T>& old_data,
+                            const NeighborList& new_list, std::vector<T>& new_data,
+                            const T& fresh) {
+  const std::size_t n = new_list.particle_count();
+  new_data.assign(new_list.pair_count(), fresh);
+  if (old_list.particle_count() != n) return;
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t p_old = old_list.begin(i);
+    const std::uint32_t old_end = old_list.end(i);
+    for (std::uint32_t p = new_list.begin(i); p < new_list.end(i); ++p) {
+      const std::uint32_t j = new_list.second_[p];
+      while (p_old < old_end && old_list.second_[p_old] < j) ++p_old;
+      if (p_old < old_end && old_list.second_[p_old] == j) new_data[p] = old_data[p_old];
+    }
+  }
+}
+
+}  // namespace bedsim::dem

@@ -1,0 +1,552 @@
+#include "engine/engine.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "contact/obb.hpp"
+#include "contact/wall_contact.hpp"
+#include "engine/rigid_body.hpp"
+#include "heat/conduction.hpp"
+
+namespace bedsim::dem {
+
+void FluidForcing::resize(std::size_t n) {
+  velocity.resize(n, Vec3::Zero());
+  temperature.resize(n, 0.0);
+  density.resize(n, 0.0);
+  viscosity.resize(n, 0.0);
+  conductivity.resize(n, 0.0);
+  heat_capacity.resize(n, 0.0);
+  voidage.resize(n, 1.0);
+}
+
+void ExchangeIntegrals::reset(std::size_t n) {
+  elapsed = 0.0;
+  beta.assign(n, 0.0);
+  beta_v.assign(n, Vec3::Zero());
+  buoyancy.assign(n, Vec3::Zero());
+  hA.assign(n, 0.0);
+  hA_Tp.assign(n, 0.0);
+}
+
+Engine::Engine(std::vector<Material> materials, std::vector<ParticleType> types,
+               std::vector<Wall> walls, DemSettings settings)
+    : materials_(std::move(materials)),
+      types_(std::move(types)),
+      walls_(std::move(walls)),
+      settings_(std::move(settings)) {
+  if (types_.empty()) throw std::invalid_argument("Engine: no particle types");
+  double r_min = 1e300;
+  for (ParticleType& t : types_) {
+    if (t.material >= materials_.size()) {
+      throw std::invalid_argument("Engine: particle type '" + t.name + "' names material " +
+                                  std::to_string(t.material) + " of " +
+                                  std::to_string(materials_.size()));
+    }
+    const double rho = materials_[t.material].density;
+    t.mass = rho * t.shape.volume();
+    t.inv_mass = 1.0 / t.mass;
+    t.inertia = rho * t.shape.inertia_per_density();
+    t.inv_inertia = t.inertia.cwiseInverse();
+    t.bounding_radius = t.shape.bounding_radius();
+    t.equivalent_radius = 0.5 * t.shape.equivalent_diameter();
+    t.sphere = t.shape.is_sphere();
+    r_min = std::min(r_min, std::min({t.shape.params().a, t.shape.params().b,
+                                      t.shape.params().c}));
+  }
+  for (const Wall& w : walls_) {
+    if (w.material >= materials_.size()) {
+      throw std::invalid_argument("Engine: wall '" + w.name + "' names a missing material");
+    }
+  }
+  if (settings_.skin <= 0.0) settings_.skin = 0.1 * r_min;
+  settings_.particle_particle.derive();
+  settings_.particle_wall.derive();
+  thread_stats_.resize(static_cast<std::size_t>(omp_get_max_threads()));
+}
+
+std::size_t Engine::add_particle(std::uint16_t type, const Vec3& x, const Quat& q, const Vec3& v,
+                                 const Vec3& omega, double temperature) {
+  if (type >= types_.size()) throw std::out_of_range("Engine::add_particle: unknown type");
+  const std::size_t i = p_.size();
+  p_.visit([&](auto& a) { a.resize(i + 1); });
+  const ParticleType& t = types_[type];
+  p_.id[i] = next_id_++;
+  p_.type[i] = type;
+  p_.x[i] = x;
+  p_.v[i] = v;
+  p_.q[i] = q.normalized();
+  p_.R[i] = p_.q[i].toRotationMatrix();
+  // L = R I_b R^T omega
+  p_.L[i] = p_.R[i] * t.inertia.cwiseProduct(p_.R[i].transpose() * omega);
+  p_.omega[i] = omega;
+  p_.F[i].setZero();
+  p_.T[i].setZero();
+  p_.temperature[i] = temperature;
+  p_.beta_v[i].setZero();
+  p_.buoyancy[i].setZero();
+  radius_.push_back(t.bounding_radius);
+  fluid_.resize(i + 1);
+  exchange_.reset(i + 1);
+  wall_state_.resize((i + 1) * walls_.size());
+  forces_ready_ = false;
+  return i;
+}
+
+void Engine::half_kick_all() {
+  const double hdt = 0.5 * settings_.dt;
+  const std::size_t n = size();
+  const bool exchange = fluid_.active;
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    const ParticleType& t = types_[p_.type[i]];
+    half_kick(p_.v[i], p_.L[i], p_.F[i], p_.T[i], t.inv_mass, hdt);
+    if (exchange) {
+      exchange_.beta[i] += hdt * p_.beta[i];
+      exchange_.beta_v[i] += hdt * p_.beta_v[i];
+      exchange_.buoyancy[i] += hdt * p_.buoyancy[i];
+    }
+  }
+}
+
+void Engine::step() {
+  const double dt = settings_.dt;
+  const std::size_t n = size();
+  if (!forces_ready_) compute_forces();
+
+  // 1. Half kick and drift.
+  half_kick_all();
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    const ParticleType& t = types_[p_.type[i]];
+    p_.omega[i] = drift(p_.x[i], p_.q[i], p_.v[i], p_.L[i], t.inv_inertia, dt);
+    p_.R[i] = p_.q[i].toRotationMatrix();
+  }
+  ++clock_steps_;
+  ++steps_;
+
+  // 2-4. Forces at the new positions (half-step velocities).
+  compute_forces();
+
+  // 5. Second half kick; temperatures by explicit Euler with the heat rates of the state at
+  // the start of the step's thermal update (Eq. 4).
+  half_kick_all();
+  // Angular velocity consistent with the kicked angular momentum.
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    const ParticleType& t = types_[p_.type[i]];
+    p_.omega[i] = p_.R[i] * t.inv_inertia.cwiseProduct(p_.R[i].transpose() * p_.L[i]);
+  }
+  if (settings_.heat.enabled) {
+    const bool exchange = fluid_.active;
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      const ParticleType& t = types_[p_.type[i]];
+      const double mc = t.mass * materials_[t.material].heat_capacity;
+      if (exchange) {
+        exchange_.hA[i] += dt * p_.hA[i];
+        exchange_.hA_Tp[i] += dt * p_.hA[i] * p_.temperature[i];
+      }
+      p_.e_wall[i] += dt * p_.q_wall[i];
+      p_.e_conv[i] += dt * p_.q_conv[i];
+      p_.e_pp[i] += dt * p_.q_pp[i];
+      p_.temperature[i] += dt * p_.q_total[i] / mc;
+    }
+  }
+  if (fluid_.active) exchange_.elapsed += dt;
+}
+
+void Engine::compute_forces() {
+  if (list_.needs_rebuild(p_.x)) rebuild_list();
+  pair_pass();
+  particle_pass();
+  forces_ready_ = true;
+}
+
+void Engine::rebuild_list() {
+  std::swap(list_, old_list_);
+  std::swap(pair_state_, old_pair_state_);
+  list_.build(p_.x, radius_, settings_.skin, settings_.domain_lo, settings_.domain_hi);
+  NeighborList::transfer(old_list_, old_pair_state_, list_, pair_state_, PairState{});
+  pair_result_.assign(list_.pair_count(), PairResult{});
+  ++counters_.list_builds;
+}
+
+void Engine::pair_pass() {
+  const std::size_t n = size();
+  const double dt = settings_.dt;
+  const ContactLaw& law = settings_.particle_particle;
+  const NarrowPhaseOptions& opt = settings_.narrow_phase;
+  const HeatSettings& heat = settings_.heat;
+  const bool conduct = heat.enabled && heat.particle_particle;
+  const auto& second = list_.second();
+  std::uint64_t box_tests = 0, narrow_calls = 0, contacts = 0;
+
+#pragma omp parallel reduction(+ : box_tests, narrow_calls, contacts)
+  {
+    NarrowPhaseStats& stats = thread_stats_[static_cast<std::size_t>(omp_get_thread_num())];
+#pragma omp for schedule(dynamic, 32)
+    for (std::size_t i = 0; i < n; ++i) {
+      const ParticleType& ti = types_[p_.type[i]];
+      const Pose pose_i{p_.x[i], p_.R[i]};
+      for (std::uint32_t p = list_.begin(i); p < list_.end(i); ++p) {
+        const std::uint32_t j = second[p];
+        const ParticleType& tj = types_[p_.type[j]];
+        PairState& ps = pair_state_[p];
+        PairResult& pr = pair_result_[p];
+        ContactPoint cp;
+        bool touching = false;
+        const Vec3 d = p_.x[j] - p_.x[i];
+        const double dist2 = d.squaredNorm();
+        if (ti.sphere && tj.sphere) {
+          // Analytic sphere-sphere contact.
+          const double ri = ti.shape.params().a, rj = tj.shape.params().a;
+          const double rsum = ri + rj;
+          if (dist2 < rsum * rsum) {
+            const double dist = std::sqrt(dist2);
+            cp.normal = d / dist;
+            cp.overlap = rsum - dist;
+            cp.point = p_.x[i] + (ri - 0.5 * cp.overlap) * cp.normal;
+            touching = true;
+          }
+        } else {
+          const double reach = ti.bounding_radius + tj.bounding_radius;
+          if (dist2 < reach * reach) {
+            ++box_tests;
+            const Pose pose_j{p_.x[j], p_.R[j]};
+            if (obb_overlap(ti.shape.half_extents(), pose_i, tj.shape.half_extents(), pose_j,
+                            ps.box_axis, 0.0)) {
+              ++narrow_calls;
+              touching = particle_particle(ti.shape, pose_i, tj.shape, pose_j, ps.warm, cp,
+                                           stats, opt) == ContactStatus::Touching;
+            }
+          }
+        }
+        if (!touching) {
+          ps.touching = 0;
+          ps.xi.setZero();
+          pr = PairResult{};
+          continue;
+        }
+        ++contacts;
+        const Vec3 v_rel = (p_.v[j] + p_.omega[j].cross(cp.point - p_.x[j])) -
+                           (p_.v[i] + p_.omega[i].cross(cp.point - p_.x[i]));
+        const double m_eff = ti.mass * tj.mass / (ti.mass + tj.mass);
+        double f_n = 0.0;
+        pr.force = spring_dashpot(law, m_eff, cp.normal, cp.overlap, v_rel, dt, ps.xi, f_n);
+        pr.point = cp.point;
+        pr.normal_force = f_n;
+        pr.overlap = cp.overlap;
+        pr.heat = 0.0;
+        if (conduct) {
+          const Material& mi = materials_[ti.material];
+          const Material& mj = materials_[tj.material];
+          const double R_c =
+              contact_radius(heat.contact_radius, ti.equivalent_radius, tj.equivalent_radius,
+                             mi.compliance() + mj.compliance(), f_n, cp.overlap);
+          pr.heat = conduction_factor(mi.conductivity, mj.conductivity) * R_c *
+                    (p_.temperature[j] - p_.temperature[i]);
+        }
+        ps.touching = 1;
+      }
+    }
+  }
+  counters_.pairs = list_.pair_count();
+  counters_.box_tests = box_tests;
+  counters_.narrow_calls = narrow_calls;
+  counters_.contacts = contacts;
+  counters_.narrow = NarrowPhaseStats{};
+  for (const NarrowPhaseStats& s : thread_stats_) counters_.narrow.add(s);
+}
+
+void Engine::particle_pass() {
+  const std::size_t n = size();
+  const std::size_t n_walls = walls_.size();
+  const auto& rev = list_.reverse_pairs();
+  const Vec3 g = settings_.gravity;
+  std::uint64_t wall_contacts = 0;
+#pragma omp parallel for schedule(static) reduction(+ : wall_contacts)
+  for (std::size_t i = 0; i < n; ++i) {
+    const ParticleType& t = types_[p_.type[i]];
+    Vec3 F = t.mass * g;
+    Vec3 T = Vec3::Zero();
+    double q_pp = 0.0, q_wall = 0.0, q_conv = 0.0;
+    if (fluid_.active) fluid_forcing(i, F, q_conv);
+    for (std::uint32_t p = list_.begin(i); p < list_.end(i); ++p) {
+      if (!pair_state_[p].touching) continue;
+      const PairResult& pr = pair_result_[p];
+      F -= pr.force;
+      T -= (pr.point - p_.x[i]).cross(pr.force);
+      q_pp += pr.heat;
+    }
+    for (std::uint32_t k = list_.rbegin(i); k < list_.rend(i); ++k) {
+      const std::uint32_t p = rev[k];
+      if (!pair_state_[p].touching) continue;
+      const PairResult& pr = pair_result_[p];
+      F += pr.force;
+      T += (pr.point - p_.x[i]).cross(pr.force);
+      q_pp -= pr.heat;
+    }
+    for (std::size_t w = 0; w < n_walls; ++w) {
+      wall_contact(i, w, F, T, q_wall);
+      wall_contacts += wall_state_[i * n_walls + w].touching;
+    }
+    p_.F[i] = F;
+    p_.T[i] = T;
+    p_.q_pp[i] = q_pp;
+    p_.q_wall[i] = q_wall;
+    p_.q_conv[i] = q_conv;
+    p_.q_total[i] = q_pp + q_wall + q_conv;
+  }
+  counters_.wall_contacts = wall_contacts;
+}
+
+void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double& q_wall) {
+  const Wall& wall = walls_[w];
+  WallState& ws = wall_state_[i * walls_.size() + w];
+  const ParticleType& t = types_[p_.type[i]];
+  const Vec3& x = p_.x[i];
+  ContactPoint cp;
+  bool touching = false;
+  if (wall.kind == Wall::Kind::Plane) {
+    const double dist = (x - wall.point).dot(wall.direction);
+    if (dist < t.bounding_radius) {
+      if (t.sphere) {
+        const double r = t.shape.params().a;
+        if (dist < r) {
+          cp.normal = -wall.direction;
+          cp.overlap = r - dist;
+          cp.point = x - (r - 0.5 * cp.overlap) * wall.direction;
+          touching = true;
+        }
+      } else {
+        touching = plane_contact(t.shape, Pose{x, p_.R[i]}, wall.point, wall.direction, cp) ==
+                   ContactStatus::Touching;
+      }
+    }
+  } else {
+    const Vec3 rel = x - wall.point;
+    const Vec3 radial = rel - rel.dot(wall.direction) * wall.direction;
+    const double r_axis = radial.norm();
+    if (r_axis + t.bounding_radius > wall.radius) {
+      if (t.sphere) {
+        const double r = t.shape.params().a;
+        if (r_axis + r > wall.radius && r_axis > 0.0) {
+          cp.normal = radial / r_axis;
+          cp.overlap = r_axis + r - wall.radius;
+          cp.point = x + (r - 0.5 * cp.overlap) * cp.normal;
+          touching = true;
+        }
+      } else {
+        touching = cylinder_inside_contact(t.shape, Pose{x, p_.R[i]}, wall.point, wall.direction,
+                                           wall.radius, cp) == ContactStatus::Touching;
+      }
+    }
+  }
+  if (!touching) {
+    ws.touching = 0;
+    ws.xi.setZero();
+    return;
+  }
+  ws.touching = 1;
+  // The wall is body B at rest: v_rel = 0 - v_particle(point).
+  const Vec3 v_rel = -(p_.v[i] + p_.omega[i].cross(cp.point - x));
+  double f_n = 0.0;
+  const Vec3 f_wall = spring_dashpot(settings_.particle_wall, t.mass, cp.normal, cp.overlap,
+                                     v_rel, settings_.dt, ws.xi, f_n);
+  F -= f_wall;
+  T -= (cp.point - x).cross(f_wall);
+  const HeatSettings& heat = settings_.heat;
+  if (heat.enabled && heat.particle_wall && wall.thermal == WallThermal::Isothermal) {
+    const Material& mp = materials_[t.material];
+    const Material& mw = materials_[wall.material];
+    const double R_c = contact_radius(heat.contact_radius, t.equivalent_radius, 0.0,
+                                      mp.compliance() + mw.compliance(), f_n, cp.overlap);
+    q_wall += conduction_factor(mp.conductivity, mw.conductivity) * R_c *
+              (wall.temperature - p_.temperature[i]);
+  }
+}
+
+void Engine::fluid_forcing(std::size_t i, Vec3& F, double& q_conv) {
+  const ParticleType& t = types_[p_.type[i]];
+  const Shape& shape = t.shape;
+  const double rho = fluid_.density[i];
+  const double mu = fluid_.viscosity[i];
+  const double eps = fluid_.voidage[i];
+  const double d_p = 2.0 * t.equivalent_radius;
+  const Vec3 slip_vec = fluid_.velocity[i] - p_.v[i];
+  const double slip = slip_vec.norm();
+  // Orientation enters through the direction of the slip in the body frame; at zero slip the
+  // direction is immaterial for the force but not for the coefficient sent to the gas: take
+  // the gas velocity's direction then, or the axis across gravity.
+  Vec3 dir = slip_vec;
+  if (!(slip > 0.0)) dir = fluid_.velocity[i].squaredNorm() > 0.0 ? fluid_.velocity[i] : Vec3(0, 0, 1);
+  const Vec3 n_body = (p_.R[i].transpose() * dir).normalized();
+  const double phi = shape.sphericity();
+  const double phi_perp = shape.crosswise_sphericity(n_body);
+  double beta = 0.0;
+  if (fluid_.drag) {
+    const double A_ref = fluid_.drag_area == DragReferenceArea::Projected
+                             ? shape.projected_area(n_body)
+                             : 0.25 * M_PI * d_p * d_p;
+    beta = drag_beta(rho, mu, eps, slip, d_p, phi, phi_perp, A_ref);
+  }
+  const Vec3 F_b = fluid_.buoyancy ? Vec3(-shape.volume() * rho * settings_.gravity)
+                                   : Vec3(Vec3::Zero());
+  F += beta * slip_vec + F_b;
+  p_.beta[i] = beta;
+  p_.beta_v[i] = beta * p_.v[i];
+  p_.buoyancy[i] = F_b;
+  p_.hA[i] = 0.0;
+  if (settings_.heat.enabled && settings_.heat.convection) {
+    const double k_f = fluid_.conductivity[i];
+    const double Re = rho * d_p * eps * slip / mu;
+    const double Pr = mu * fluid_.heat_capacity[i] / k_f;
+    const double Nu = nusselt(fluid_.nusselt, Re, Pr, phi, phi_perp, eps);
+    const double hA = Nu * k_f / d_p * shape.surface_area();
+    p_.hA[i] = hA;
+    q_conv = hA * (fluid_.temperature[i] - p_.temperature[i]);
+  }
+}
+
+HeatTotals Engine::heat_totals() const {
+  HeatTotals h;
+  for (std::size_t i = 0; i < size(); ++i) {
+    h.wall += p_.q_wall[i];
+    h.convection += p_.q_conv[i];
+    h.pp_sum += p_.q_pp[i];
+    h.pp_abs += std::abs(p_.q_pp[i]);
+    h.wall_energy += p_.e_wall[i];
+    h.convection_energy += p_.e_conv[i];
+    h.pp_energy += p_.e_pp[i];
+  }
+  return h;
+}
+
+void Engine::reset_heat_integrals() {
+  std::fill(p_.e_wall.begin(), p_.e_wall.end(), 0.0);
+  std::fill(p_.e_conv.begin(), p_.e_conv.end(), 0.0);
+  std::fill(p_.e_pp.begin(), p_.e_pp.end(), 0.0);
+}
+
+double Engine::kinetic_energy() const {
+  double e = 0.0;
+  for (std::size_t i = 0; i < size(); ++i) {
+    const ParticleType& t = types_[p_.type[i]];
+    e += 0.5 * t.mass * p_.v[i].squaredNorm() + 0.5 * p_.omega[i].dot(p_.L[i]);
+  }
+  return e;
+}
+
+double Engine::gravitational_energy() const {
+  double e = 0.0;
+  for (std::size_t i = 0; i < size(); ++i) {
+    e -= types_[p_.type[i]].mass * settings_.gravity.dot(p_.x[i]);
+  }
+  return e;
+}
+
+double Engine::spring_energy() const {
+  double e = 0.0;
+  const ContactLaw& pp = settings_.particle_particle;
+  for (std::size_t p = 0; p < pair_result_.size(); ++p) {
+    if (!pair_state_[p].touching) continue;
+    const double d = pair_result_[p].overlap;
+    e += 0.5 * pp.k_n * d * d + 0.5 * pp.k_t * pair_state_[p].xi.squaredNorm();
+  }
+  // Wall springs: the overlap is not stored; recompute cheaply from the wall geometry.
+  const ContactLaw& pw = settings_.particle_wall;
+  for (std::size_t i = 0; i < size(); ++i) {
+    const ParticleType& t = types_[p_.type[i]];
+    for (std::size_t w = 0; w < walls_.size(); ++w) {
+      if (!wall_state_[i * walls_.size() + w].touching) continue;
+      const Wall& wall = walls_[w];
+      ContactPoint cp;
+      const Pose pose{p_.x[i], p_.R[i]};
+      const ContactStatus st =
+          wall.kind == Wall::Kind::Plane
+              ? plane_contact(t.shape, pose, wall.point, wall.direction, cp)
+              : cylinder_inside_contact(t.shape, pose, wall.point, wall.direction, wall.radius,
+                                        cp);
+      if (st == ContactStatus::Touching) {
+        e += 0.5 * pw.k_n * cp.overlap * cp.overlap +
+             0.5 * pw.k_t * wall_state_[i * walls_.size() + w].xi.squaredNorm();
+      }
+    }
+  }
+  return e;
+}
+
+double Engine::max_speed() const {
+  double v2 = 0.0;
+  for (const Vec3& v : p_.v) v2 = std::max(v2, v.squaredNorm());
+  return std::sqrt(v2);
+}
+
+std::size_t Engine::escaped() const {
+  std::size_t count = 0;
+  const Vec3& lo = settings_.domain_lo;
+  const Vec3& hi = settings_.domain_hi;
+  for (const Vec3& x : p_.x) {
+    if (!((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all())) ++count;
+  }
+  return count;
+}
+
+double Engine::thermal_energy() const {
+  double e = 0.0;
+  for (std::size_t i = 0; i < size(); ++i) {
+    const ParticleType& t = types_[p_.type[i]];
+    e += t.mass * materials_[t.material].heat_capacity * p_.temperature[i];
+  }
+  return e;
+}
+
+void Engine::save_state(State& s) const {
+  s.clock_steps = clock_steps_;
+  s.steps = steps_;
+  s.next_id = next_id_;
+  s.forces_ready = forces_ready_;
+  s.particles = p_;
+  s.list_offset = list_.offsets();
+  s.list_second = list_.second();
+  s.list_reference = list_.reference_positions();
+  s.list_skin = list_.skin();
+  s.list_builds = list_.builds();
+  s.pair_state = pair_state_;
+  s.wall_state = wall_state_;
+  s.fluid = fluid_;
+  s.exchange = exchange_;
+}
+
+void Engine::load_state(const State& s) {
+  const std::size_t n = s.particles.size();
+  if (s.wall_state.size() != n * walls_.size()) {
+    throw std::invalid_argument("Engine::load_state: wall state of " +
+                                std::to_string(s.wall_state.size()) + " entries, expected " +
+                                std::to_string(n * walls_.size()));
+  }
+  for (std::uint16_t type : s.particles.type) {
+    if (type >= types_.size()) throw std::invalid_argument("Engine::load_state: unknown type");
+  }
+  clock_steps_ = s.clock_steps;
+  steps_ = s.steps;
+  next_id_ = s.next_id;
+  forces_ready_ = s.forces_ready;
+  p_ = s.particles;
+  radius_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) radius_[i] = types_[p_.type[i]].bounding_radius;
+  list_.restore(s.list_offset, s.list_second, s.list_reference, s.list_skin, s.list_builds);
+  pair_state_ = s.pair_state;
+  // Pair results are recomputed by the next force evaluation; the stored forces F, T and heat
+  // rates of the particles carry the last evaluation, which is all the next half kick needs.
+  pair_result_.assign(list_.pair_count(), PairResult{});
+  wall_state_ = s.wall_state;
+  fluid_ = s.fluid;
+  exchange_ = s.exchange;
+}
+
+}  // namespace bedsim::dem

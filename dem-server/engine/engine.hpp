@@ -1,0 +1,237 @@
+// The DEM engine: particle state (structure of arrays), one explicit time step, contacts,
+// walls, conduction and the fluid forcing of the particles.
+//
+// One step (velocity Verlet, engine/rigid_body.hpp):
+//   1. half kick + drift of every particle (parallel over particles)
+//   2. Verlet list rebuilt when some particle moved more than half the skin
+//   3. pair pass (parallel over first members): box test, narrow phase, spring-dashpot force,
+//      conduction; each pair writes only its own slot
+//   4. particle pass (parallel over particles): gravity, fluid forces, walls, and the sum of
+//      the pair slots of the particle in a fixed order (own pairs by partner, then reverse
+//      pairs by partner) - so results are bit-identical for any thread count
+//   5. second half kick and the temperature update (explicit Euler on Eq. 4)
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "contact/neighbor_list.hpp"
+#include "coupling/drag.hpp"
+#include "engine/scene.hpp"
+#include "heat/convection.hpp"
+
+namespace bedsim::dem {
+
+/// Per-particle arrays (structure of arrays). visit() lists every array once, for resizing,
+/// reordering and checkpoints, so a new array cannot be forgotten by any of them.
+struct ParticleArrays {
+  std::vector<std::uint32_t> id;       // stable id, assigned at insertion
+  std::vector<std::uint16_t> type;     // index into the particle types
+  std::vector<Vec3> x, v, L;           // centre (m), velocity (m/s), angular momentum (kg m^2/s)
+  std::vector<Quat> q;                 // orientation, body -> world
+  std::vector<Mat3> R;                 // rotation matrix of q (cached)
+  std::vector<Vec3> omega;             // angular velocity, world, rad/s
+  std::vector<Vec3> F, T;              // force (N) and torque (N m) of the last evaluation
+  std::vector<double> temperature;     // K
+  // Gas-exchange terms of the last evaluation (integrated by the half kicks, see
+  // ExchangeIntegrals): drag coefficient beta (N s/m), beta v (N), buoyancy (N), h A (W/K).
+  std::vector<double> beta;
+  std::vector<Vec3> beta_v, buoyancy;
+  std::vector<double> hA;
+  // Heat rates of the last evaluation (W): total, from walls, from the gas, from other particles.
+  std::vector<double> q_total, q_wall, q_conv, q_pp;
+  // Energy received since reset_heat_integrals() (J).
+  std::vector<double> e_wall, e_conv, e_pp;
+
+  template <class Fn>
+  void visit(Fn&& f) {
+    f(id); f(type); f(x); f(v); f(L); f(q); f(R); f(omega); f(F); f(T); f(temperature);
+    f(beta); f(beta_v); f(buoyancy); f(hA); f(q_total); f(q_wall); f(q_conv); f(q_pp);
+    f(e_wall); f(e_conv); f(e_pp);
+  }
+  std::size_t size() const { return x.size(); }
+};
+
+/// The gas seen by each particle and how it acts on it (set by the coupling each coupling
+/// step; docs/coupling.md says how values are taken at a particle).
+struct FluidForcing {
+  bool active = false;
+  bool drag = true;
+  bool buoyancy = true;
+  DragReferenceArea drag_area = DragReferenceArea::Projected;
+  NusseltCorrelation nusselt = NusseltCorrelation::NonSpherical;
+  // Per particle, SI: interstitial velocity, temperature, density, viscosity, conductivity,
+  // heat capacity of the gas, and the voidage at the particle.
+  std::vector<Vec3> velocity;
+  std::vector<double> temperature, density, viscosity, conductivity, heat_capacity, voidage;
+
+  void resize(std::size_t n);
+};
+
+/// Exchange with the gas accumulated over DEM steps (time integrals), per particle:
+/// what the particles receive, the gas receives the opposite (coupling/exchange deposits it).
+/// Momentum integrals follow the half kicks exactly (what the velocity update applied), the
+/// heat integrals the temperature update, so the balance with the particles is exact.
+struct ExchangeIntegrals {
+  double elapsed = 0.0;        // s
+  std::vector<double> beta;    // int beta dt, N s^2/m
+  std::vector<Vec3> beta_v;    // int beta v dt, N s
+  std::vector<Vec3> buoyancy;  // int F_b dt, N s
+  std::vector<double> hA;      // int h A dt, J/K
+  std::vector<double> hA_Tp;   // int h A T_p dt, J
+  void reset(std::size_t n);
+};
+
+/// Heat-rate totals of the last evaluation (W) and energy received since the last reset (J),
+/// summed over particles in index order (deterministic).
+struct HeatTotals {
+  double wall = 0.0;         // particle-wall conduction into the particles
+  double convection = 0.0;   // fluid-particle convection into the particles
+  double pp_sum = 0.0;       // sum over particles of the particle-particle exchange (~0)
+  double pp_abs = 0.0;       // sum of |Q_pp| over particles (the scale of pp_sum's round-off)
+  double wall_energy = 0.0, convection_energy = 0.0, pp_energy = 0.0;  // J since reset
+};
+
+/// Counters of the last step and cumulative ones.
+struct EngineCounters {
+  std::uint64_t pairs = 0;            // pairs in the Verlet list
+  std::uint64_t box_tests = 0;        // oriented-box tests this step
+  std::uint64_t narrow_calls = 0;     // narrow-phase solves this step
+  std::uint64_t contacts = 0;         // touching particle pairs this step
+  std::uint64_t wall_contacts = 0;    // touching particle-wall contacts this step
+  std::uint64_t list_builds = 0;      // cumulative
+  NarrowPhaseStats narrow;            // cumulative
+};
+
+class Engine {
+ public:
+  Engine(std::vector<Material> materials, std::vector<ParticleType> types,
+         std::vector<Wall> walls, DemSettings settings);
+
+  /// Adds a particle at rest state values; returns its index. Invalidates the contact list.
+  /// [in] type index, x (m), q (body -> world), v (m/s), omega (rad/s, world), T (K).
+  std::size_t add_particle(std::uint16_t type, const Vec3& x, const Quat& q, const Vec3& v,
+                           const Vec3& omega, double temperature);
+
+  /// Advances one DEM step of settings().dt.
+  void step();
+  /// Sets the simulated time to zero (after a settling phase: the run's clock starts when the
+  /// gas is switched on). The step counter keeps counting.
+  void reset_clock() { clock_steps_ = 0; }
+
+  std::size_t size() const { return p_.size(); }
+  /// Simulated time, s: the steps since the clock started times dt (no accumulated sum).
+  double time() const { return static_cast<double>(clock_steps_) * settings_.dt; }
+  std::uint64_t step_count() const { return steps_; }
+
+  const DemSettings& settings() const { return settings_; }
+  DemSettings& settings() { return settings_; }
+  const std::vector<Material>& materials() const { return materials_; }
+  const std::vector<ParticleType>& types() const { return types_; }
+  const std::vector<Wall>& walls() const { return walls_; }
+  std::vector<Wall>& walls() { return walls_; }
+
+  /// Read access to the particle arrays (index order may change at spatial sorts; ids not).
+  const ParticleArrays& particles() const { return p_; }
+  /// Temperatures may be set between steps (initial conditions, tests).
+  std::vector<double>& temperatures() { return p_.temperature; }
+
+  FluidForcing& fluid() { return fluid_; }
+  const FluidForcing& fluid() const { return fluid_; }
+  ExchangeIntegrals& exchange() { return exchange_; }
+  const ExchangeIntegrals& exchange() const { return exchange_; }
+  /// Sums the heat rates of the last evaluation and the energies since the last reset.
+  HeatTotals heat_totals() const;
+  void reset_heat_integrals();
+  const EngineCounters& counters() const { return counters_; }
+
+  /// Kinetic energy (translation + rotation), J; potential energy in gravity relative to
+  /// z = 0, J; elastic energy stored in the normal springs, J.
+  double kinetic_energy() const;
+  double gravitational_energy() const;
+  double spring_energy() const;
+  double max_speed() const;
+  /// Particles outside the domain box.
+  std::size_t escaped() const;
+  /// Thermal energy sum m c_p T, J.
+  double thermal_energy() const;
+
+  /// Per-pair state carried between steps (contact history).
+  struct PairState {
+    WarmStart warm;
+    Vec3 xi = Vec3::Zero();        // tangential spring, m
+    std::uint8_t box_axis = 0;     // last separating axis of the box test
+    std::uint8_t touching = 0;
+  };
+  /// Per particle-wall state.
+  struct WallState {
+    Vec3 xi = Vec3::Zero();
+    std::uint8_t touching = 0;
+  };
+
+  /// The complete state, for checkpoints (io/checkpoint) and resume: restoring it and
+  /// stepping reproduces an uninterrupted run bit for bit.
+  struct State;
+  void save_state(State& s) const;
+  void load_state(const State& s);
+
+ private:
+  struct PairResult {
+    Vec3 force = Vec3::Zero();   // on the second particle, N
+    Vec3 point = Vec3::Zero();   // contact point, m
+    double heat = 0.0;           // into the first particle, W
+    double normal_force = 0.0;   // N
+    double overlap = 0.0;        // m
+  };
+
+  void compute_forces();
+  void pair_pass();
+  void particle_pass();
+  void rebuild_list();
+  void half_kick_all();
+  void wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double& Q_wall);
+  void fluid_forcing(std::size_t i, Vec3& F, double& Q_conv);
+
+  std::vector<Material> materials_;
+  std::vector<ParticleType> types_;
+  std::vector<Wall> walls_;
+  DemSettings settings_;
+
+  ParticleArrays p_;
+  std::vector<double> radius_;  // bounding radii, for the broad phase
+
+  // Pairs.
+  NeighborList list_, old_list_;
+  std::vector<PairState> pair_state_, old_pair_state_;
+  std::vector<PairResult> pair_result_;
+  std::vector<WallState> wall_state_;  // size() x walls_.size()
+
+  FluidForcing fluid_;
+  ExchangeIntegrals exchange_;
+  EngineCounters counters_;
+  std::vector<NarrowPhaseStats> thread_stats_;
+
+  std::uint64_t clock_steps_ = 0;  // steps since the clock started
+  std::uint64_t steps_ = 0;
+  bool forces_ready_ = false;
+  std::uint32_t next_id_ = 0;
+};
+
+struct Engine::State {
+  std::uint64_t clock_steps = 0;
+  std::uint64_t steps = 0;
+  std::uint32_t next_id = 0;
+  bool forces_ready = false;
+  ParticleArrays particles;
+  std::vector<std::uint32_t> list_offset, list_second;
+  std::vector<Vec3> list_reference;
+  double list_skin = 0.0;
+  std::uint64_t list_builds = 0;
+  std::vector<PairState> pair_state;
+  std::vector<WallState> wall_state;
+  FluidForcing fluid;
+  ExchangeIntegrals exchange;
+};
+
+}  // namespace bedsim::dem

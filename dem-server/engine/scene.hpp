@@ -1,0 +1,91 @@
+// What a DEM scene is made of: materials, particle types, walls and the numerical settings.
+// Plain data, filled from the case file by io/case_config and checked there.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "contact/force_law.hpp"
+#include "contact/narrow_phase.hpp"
+#include "engine/math.hpp"
+#include "shape/superellipsoid.hpp"
+
+namespace bedsim::dem {
+
+/// A solid material (MODEL.md Tables 1-3).
+struct Material {
+  std::string name;
+  double density = 0.0;          // kg/m^3
+  double youngs_modulus = 0.0;   // Pa, the REAL modulus (Hertz contact radius, Eq. 22)
+  double poisson_ratio = 0.0;    // -
+  double heat_capacity = 0.0;    // J/(kg K)
+  double conductivity = 0.0;     // W/(m K)
+  double emissivity = 0.0;       // -, recorded only: radiation is neglected (MODEL.md 3)
+
+  /// (1 - v^2) / E, 1/Pa: the compliance that enters the effective modulus.
+  double compliance() const { return (1.0 - poisson_ratio * poisson_ratio) / youngs_modulus; }
+};
+
+/// A particle type: a shape made of a material, with its derived mass properties.
+struct ParticleType {
+  std::string name;
+  Shape shape;
+  std::size_t material = 0;
+  int subparticles = 1;  // slabs along the axis for the voidage (MODEL.md Eq. 7)
+
+  // Derived by Scene::finish().
+  double mass = 0.0, inv_mass = 0.0;  // kg, 1/kg
+  Vec3 inertia = Vec3::Zero();         // principal moments, kg m^2
+  Vec3 inv_inertia = Vec3::Zero();     // 1/(kg m^2)
+  double bounding_radius = 0.0;        // m
+  double equivalent_radius = 0.0;      // r = d_p / 2, m
+  bool sphere = false;
+
+  explicit ParticleType(const Shape& s) : shape(s) {}
+};
+
+enum class WallThermal : std::uint8_t { Adiabatic, Isothermal };
+
+/// A rigid wall: a plane (normal into the domain) or the inside of a cylinder.
+struct Wall {
+  enum class Kind : std::uint8_t { Plane, CylinderInside };
+  std::string name;
+  Kind kind = Kind::Plane;
+  Vec3 point = Vec3::Zero();     // m: a point of the plane, or a point of the cylinder axis
+  Vec3 direction = Vec3::UnitZ();  // plane: unit normal into the domain; cylinder: unit axis
+  double radius = 0.0;           // cylinder radius, m
+  WallThermal thermal = WallThermal::Adiabatic;
+  double temperature = 0.0;      // K, for isothermal walls
+  std::size_t material = 0;      // for conduction (Eq. 19-22 with an infinite radius)
+};
+
+/// Contact-radius models for conduction (docs/heat.md).
+enum class ContactRadiusModel : std::uint8_t {
+  HertzEquivalentSphere,  // the paper's Eq. 22: Hertz on the equal-volume spheres, real E, F_n
+  GeometricOverlap,       // the intersection circle of the equal-volume spheres at the overlap
+  ZhouYuZulli,            // the overlap radius scaled by (E*_sim / E*_real)^(1/5)
+};
+
+struct HeatSettings {
+  bool enabled = true;
+  ContactRadiusModel contact_radius = ContactRadiusModel::HertzEquivalentSphere;
+  bool particle_particle = true;
+  bool particle_wall = true;
+  bool convection = true;
+};
+
+struct DemSettings {
+  double dt = 1e-5;                       // s
+  Vec3 gravity = Vec3(0.0, 0.0, -9.81);   // m/s^2
+  ContactLaw particle_particle;           // k_n, k_t, e, mu
+  ContactLaw particle_wall;
+  double skin = 0.0;                      // Verlet skin, m (0: a tenth of the smallest radius)
+  Vec3 domain_lo = Vec3::Zero();          // the grid box, m; particles outside count as escaped
+  Vec3 domain_hi = Vec3::Zero();
+  NarrowPhaseOptions narrow_phase;
+  HeatSettings heat;
+};
+
+}  // namespace bedsim::dem

@@ -1,0 +1,320 @@
+#include "io/case_config.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+namespace bedsim::dem {
+
+using config::KeySpec;
+using config::Reader;
+
+const std::vector<KeySpec>& dem_keys() {
+  static const std::vector<KeySpec> keys = {
+      {"materials", "table", "-", "required", "Solid materials, one table [materials.<name>] each"},
+      {"materials.<name>", "table", "-", "-", "A material"},
+      {"materials.<name>.density", "number", "kg/m^3", "required", "Density"},
+      {"materials.<name>.youngs_modulus", "number", "Pa", "required",
+       "Real Young's modulus (Hertz contact radius, MODEL.md Eq. 22)"},
+      {"materials.<name>.poisson_ratio", "number", "-", "required", "Poisson ratio, in [0, 0.5)"},
+      {"materials.<name>.heat_capacity", "number", "J/(kg K)", "required", "Specific heat c_p"},
+      {"materials.<name>.conductivity", "number", "W/(m K)", "required", "Thermal conductivity k"},
+      {"materials.<name>.emissivity", "number", "-", "0", "Emissivity (recorded; radiation is not modelled)"},
+      {"particles", "table", "-", "required", "Particle types, one table [particles.<name>] each"},
+      {"particles.<name>", "table", "-", "-", "A particle type"},
+      {"particles.<name>.material", "string", "-", "required", "Name of its material"},
+      {"particles.<name>.a", "number", "m", "required", "Semi-axis along body x (MODEL.md Eq. 1)"},
+      {"particles.<name>.b", "number", "m", "required", "Semi-axis along body y"},
+      {"particles.<name>.c", "number", "m", "required", "Semi-axis along body z (the cylinder axis)"},
+      {"particles.<name>.s1", "number", "-", "2", "Axial blockiness s1 (>= 2; 20 for the paper's cylinders)"},
+      {"particles.<name>.s2", "number", "-", "2", "Cross-section blockiness s2 (>= 2)"},
+      {"particles.<name>.subparticles", "integer", "-", "5",
+       "Slabs along the axis whose volumes go to the cells holding their centroids (MODEL.md Eq. 7)"},
+      {"particles.<name>.count", "integer", "-", "0", "How many particles of this type to insert"},
+      {"particles.<name>.initial_temperature", "number", "K", "293.15", "Temperature at insertion"},
+      {"particles.<name>.insertion", "table", "-", "required if count > 0", "Insertion region"},
+      {"particles.<name>.insertion.region", "string", "-", "\"box\"", "\"box\" or \"cylinder\""},
+      {"particles.<name>.insertion.lo", "vector3", "m", "required for a box", "Lower corner of the box"},
+      {"particles.<name>.insertion.hi", "vector3", "m", "required for a box", "Upper corner of the box"},
+      {"particles.<name>.insertion.centre", "vector3", "m", "[0, 0, 0]", "Cylinder: a point of its vertical axis"},
+      {"particles.<name>.insertion.radius", "number", "m", "required for a cylinder", "Cylinder radius"},
+      {"particles.<name>.insertion.z_min", "number", "m", "required for a cylinder", "Cylinder: lowest z"},
+      {"particles.<name>.insertion.z_max", "number", "m", "required for a cylinder", "Cylinder: highest z"},
+      {"particles.<name>.insertion.velocity", "vector3", "m/s", "[0, 0, 0]", "Initial velocity"},
+      {"particles.<name>.insertion.seed", "integer", "-", "1", "Random seed (positions, orientations)"},
+      {"walls", "table", "-", "none", "Rigid walls, one table [walls.<name>] each"},
+      {"walls.<name>", "table", "-", "-", "A wall"},
+      {"walls.<name>.kind", "string", "-", "\"plane\"", "\"plane\" or \"cylinder\" (particles inside)"},
+      {"walls.<name>.point", "vector3", "m", "required", "A point of the plane, or of the cylinder axis"},
+      {"walls.<name>.normal", "vector3", "-", "required for a plane", "Plane normal, pointing into the domain"},
+      {"walls.<name>.axis", "vector3", "-", "[0, 0, 1]", "Cylinder axis direction"},
+      {"walls.<name>.radius", "number", "m", "required for a cylinder", "Cylinder radius"},
+      {"walls.<name>.thermal", "string", "-", "\"adiabatic\"", "\"adiabatic\" or \"isothermal\""},
+      {"walls.<name>.temperature", "number", "K", "required if isothermal", "Wall temperature"},
+      {"walls.<name>.material", "string", "-", "the first material", "Wall material (conduction)"},
+      {"dem", "table", "-", "required", "DEM numerics"},
+      {"dem.dt", "number", "s", "required", "DEM time step"},
+      {"dem.gravity", "vector3", "m/s^2", "[0, 0, -9.81]", "Gravity"},
+      {"dem.skin", "number", "m", "a tenth of the smallest semi-axis", "Verlet skin of the neighbour list"},
+      {"dem.domain_lo", "vector3", "m", "required", "Lower corner of the DEM domain (grid box; outside = escaped)"},
+      {"dem.domain_hi", "vector3", "m", "required", "Upper corner of the DEM domain"},
+      {"dem.particle_particle", "table", "-", "required", "Particle-particle contact law"},
+      {"dem.particle_particle.k_n", "number", "N/m", "required", "Normal spring stiffness"},
+      {"dem.particle_particle.k_t", "number", "N/m", "required", "Tangential spring stiffness"},
+      {"dem.particle_particle.restitution", "number", "-", "required", "Coefficient of restitution e, in (0, 1]"},
+      {"dem.particle_particle.friction", "number", "-", "required", "Coulomb friction coefficient"},
+      {"dem.particle_wall", "table", "-", "the particle_particle values", "Particle-wall contact law"},
+      {"dem.particle_wall.k_n", "number", "N/m", "particle_particle.k_n", "Normal spring stiffness"},
+      {"dem.particle_wall.k_t", "number", "N/m", "particle_particle.k_t", "Tangential spring stiffness"},
+      {"dem.particle_wall.restitution", "number", "-", "particle_particle.restitution", "Restitution"},
+      {"dem.particle_wall.friction", "number", "-", "particle_particle.friction", "Friction coefficient"},
+      {"heat", "table", "-", "defaults", "Heat transfer (MODEL.md section 3)"},
+      {"heat.enabled", "bool", "-", "true", "Integrate the particle energy equation (Eq. 4)"},
+      {"heat.contact_radius", "string", "-", "\"hertz\"",
+       "\"hertz\" (Eq. 22), \"overlap\" (geometric, from the DEM overlap) or \"zhou-yu-zulli\""},
+      {"heat.particle_particle", "bool", "-", "true", "Particle-particle conduction (Eq. 19)"},
+      {"heat.particle_wall", "bool", "-", "true", "Particle-wall conduction"},
+      {"heat.convection", "bool", "-", "true", "Fluid-particle convection (Eq. 23)"},
+      {"heat.nusselt", "string", "-", "\"non-spherical\"",
+       "\"non-spherical\" (Eq. 26), \"ranz-marshall\" or \"gunn\""},
+      {"coupling", "table", "-", "defaults", "Particle-side coupling with the gas"},
+      {"coupling.dt_cfd", "number", "s", "10 dem.dt", "Coupling interval (a whole number of DEM steps)"},
+      {"coupling.drag", "bool", "-", "true", "Drag on the particles (Eq. 12)"},
+      {"coupling.buoyancy", "bool", "-", "true", "Buoyancy -V_p rho g"},
+      {"coupling.drag_area", "string", "-", "\"projected\"",
+       "Drag reference area: \"projected\" (the paper) or \"equivalent-sphere\" (Holzer-Sommerfeld)"},
+      {"settle", "table", "-", "disabled", "Pouring: stop the settling phase when the bed is at rest"},
+      {"settle.enabled", "bool", "-", "false", "Run a settling phase before the timed run"},
+      {"settle.max_speed", "number", "m/s", "0.01", "Settled when every particle is slower than this"},
+      {"settle.hold_time", "number", "s", "0.02", "... for this long"},
+      {"settle.max_time", "number", "s", "5", "Error if not settled by then"},
+  };
+  return keys;
+}
+
+const std::vector<std::string>& dem_sections() {
+  static const std::vector<std::string> s = {"materials", "particles", "walls", "dem",
+                                             "heat",      "coupling",  "settle"};
+  return s;
+}
+
+namespace {
+
+Vec3 vec(const std::array<double, 3>& a) { return Vec3(a[0], a[1], a[2]); }
+
+std::size_t material_index(const DemCase& c, const Reader& r, std::string_view key,
+                           const std::string& name) {
+  for (std::size_t m = 0; m < c.materials.size(); ++m) {
+    if (c.materials[m].name == name) return m;
+  }
+  std::string names;
+  for (const Material& m : c.materials) names += (names.empty() ? "" : ", ") + m.name;
+  r.fail(key, fmt::format("no material '{}'; defined: {}", name, names));
+}
+
+ContactLaw read_law(const Reader& r, const ContactLaw* defaults) {
+  ContactLaw law;
+  if (defaults == nullptr) {
+    law.k_n = r.positive("k_n", r.number("k_n"));
+    law.k_t = r.positive("k_t", r.number("k_t"));
+    law.restitution = r.in_range("restitution", r.number("restitution"), 0.0, 1.0, true);
+    law.friction = r.non_negative("friction", r.number("friction"));
+  } else {
+    law.k_n = r.positive("k_n", r.number("k_n", defaults->k_n));
+    law.k_t = r.positive("k_t", r.number("k_t", defaults->k_t));
+    law.restitution =
+        r.in_range("restitution", r.number("restitution", defaults->restitution), 0.0, 1.0, true);
+    law.friction = r.non_negative("friction", r.number("friction", defaults->friction));
+  }
+  law.derive();
+  return law;
+}
+
+}  // namespace
+
+DemCase read_dem_case(const toml::table& root, const std::string& file,
+                      const std::shared_ptr<config::Consumed>& consumed) {
+  DemCase c;
+  const Reader top = Reader::root(root, file, dem_keys(), consumed);
+
+  // Materials.
+  const Reader materials = top.table("materials", true);
+  for (const std::string& name : materials.table_names()) {
+    const Reader m = materials.named_table(name);
+    Material mat;
+    mat.name = name;
+    mat.density = m.positive("density", m.number("density"));
+    mat.youngs_modulus = m.positive("youngs_modulus", m.number("youngs_modulus"));
+    mat.poisson_ratio = m.number("poisson_ratio");
+    if (!(mat.poisson_ratio >= 0.0 && mat.poisson_ratio < 0.5)) {
+      m.fail("poisson_ratio", fmt::format("expected a value in [0, 0.5), found {}", mat.poisson_ratio));
+    }
+    mat.heat_capacity = m.positive("heat_capacity", m.number("heat_capacity"));
+    mat.conductivity = m.positive("conductivity", m.number("conductivity"));
+    mat.emissivity = m.in_range("emissivity", m.number("emissivity", 0.0), 0.0, 1.0);
+    c.materials.push_back(mat);
+  }
+  if (c.materials.empty()) materials.fail("", "define at least one [materials.<name>] table");
+
+  // DEM numerics first: the domain is needed to check insertion regions.
+  const Reader dem = top.table("dem", true);
+  DemSettings& s = c.settings;
+  s.dt = dem.positive("dt", dem.number("dt"));
+  s.gravity = vec(dem.vector3("gravity", {0.0, 0.0, -9.81}));
+  s.skin = dem.non_negative("skin", dem.number("skin", 0.0));
+  s.domain_lo = vec(dem.vector3("domain_lo"));
+  s.domain_hi = vec(dem.vector3("domain_hi"));
+  for (int d = 0; d < 3; ++d) {
+    if (!(s.domain_hi[d] > s.domain_lo[d])) {
+      dem.fail("domain_hi", fmt::format("must exceed domain_lo in every component (component {}: "
+                                        "{} <= {})", d, s.domain_hi[d], s.domain_lo[d]));
+    }
+  }
+  s.particle_particle = read_law(dem.table("particle_particle", true), nullptr);
+  s.particle_wall = read_law(dem.table("particle_wall"), &s.particle_particle);
+
+  // Particle types.
+  const Reader particles = top.table("particles", true);
+  for (const std::string& name : particles.table_names()) {
+    const Reader p = particles.named_table(name);
+    ShapeParams sp{p.number("a"), p.number("b"), p.number("c"), p.number("s1", 2.0),
+                   p.number("s2", 2.0)};
+    std::unique_ptr<Shape> shape;
+    try {
+      shape = std::make_unique<Shape>(sp);
+    } catch (const std::invalid_argument& e) {
+      p.fail("a", fmt::format("invalid shape: {}", e.what()));
+    }
+    ParticleType t(*shape);
+    t.name = name;
+    t.material = material_index(c, p, "material", p.text("material"));
+    const std::int64_t sub = p.integer("subparticles", 5);
+    if (sub < 1 || sub > 1000) p.fail("subparticles", fmt::format("expected 1 to 1000, found {}", sub));
+    t.subparticles = static_cast<int>(sub);
+    c.types.push_back(t);
+
+    const std::int64_t count = p.integer("count", 0);
+    if (count < 0) p.fail("count", "expected a count >= 0");
+    const double T0 = p.positive("initial_temperature", p.number("initial_temperature", 293.15));
+    const Reader ins = p.table("insertion", count > 0);
+    if (count > 0) {
+      InsertionSpec spec;
+      spec.type = c.types.size() - 1;
+      spec.count = static_cast<std::size_t>(count);
+      spec.temperature = T0;
+      const std::string region = ins.choice("region", "box", {"box", "cylinder"});
+      if (region == "box") {
+        spec.region = InsertionSpec::Region::Box;
+        spec.lo = vec(ins.vector3("lo"));
+        spec.hi = vec(ins.vector3("hi"));
+        for (int d = 0; d < 3; ++d) {
+          if (!(spec.hi[d] > spec.lo[d])) ins.fail("hi", "must exceed lo in every component");
+        }
+      } else {
+        spec.region = InsertionSpec::Region::Cylinder;
+        spec.centre = vec(ins.vector3("centre", {0.0, 0.0, 0.0}));
+        spec.radius = ins.positive("radius", ins.number("radius"));
+        spec.lo = Vec3(spec.centre.x() - spec.radius, spec.centre.y() - spec.radius,
+                       ins.number("z_min"));
+        spec.hi = Vec3(spec.centre.x() + spec.radius, spec.centre.y() + spec.radius,
+                       ins.number("z_max"));
+        if (!(spec.hi.z() > spec.lo.z())) ins.fail("z_max", "must exceed z_min");
+      }
+      spec.velocity = vec(ins.vector3("velocity", {0.0, 0.0, 0.0}));
+      const std::int64_t seed = ins.integer("seed", 1);
+      if (seed < 0) ins.fail("seed", "expected a non-negative integer");
+      spec.seed = static_cast<std::uint64_t>(seed);
+      for (int d = 0; d < 3; ++d) {
+        if (spec.lo[d] < s.domain_lo[d] || spec.hi[d] > s.domain_hi[d]) {
+          ins.fail(region == "box" ? "lo" : "radius",
+                   "the insertion region must lie inside [dem] domain_lo .. domain_hi");
+        }
+      }
+      c.insertions.push_back(spec);
+    }
+  }
+  if (c.types.empty()) particles.fail("", "define at least one [particles.<name>] table");
+
+  // Walls.
+  const Reader walls = top.table("walls");
+  for (const std::string& name : walls.table_names()) {
+    const Reader w = walls.named_table(name);
+    Wall wall;
+    wall.name = name;
+    const std::string kind = w.choice("kind", "plane", {"plane", "cylinder"});
+    wall.point = vec(w.vector3("point"));
+    if (kind == "plane") {
+      wall.kind = Wall::Kind::Plane;
+      const Vec3 n = vec(w.vector3("normal"));
+      if (!(n.norm() > 0.0)) w.fail("normal", "expected a non-zero vector");
+      wall.direction = n.normalized();
+    } else {
+      wall.kind = Wall::Kind::CylinderInside;
+      const Vec3 a = vec(w.vector3("axis", {0.0, 0.0, 1.0}));
+      if (!(a.norm() > 0.0)) w.fail("axis", "expected a non-zero vector");
+      wall.direction = a.normalized();
+      wall.radius = w.positive("radius", w.number("radius"));
+    }
+    const std::string thermal = w.choice("thermal", "adiabatic", {"adiabatic", "isothermal"});
+    if (thermal == "isothermal") {
+      wall.thermal = WallThermal::Isothermal;
+      wall.temperature = w.positive("temperature", w.number("temperature"));
+    }
+    wall.material = w.has("material") ? material_index(c, w, "material", w.text("material")) : 0;
+    c.walls.push_back(wall);
+  }
+
+  // Heat.
+  const Reader heat = top.table("heat");
+  HeatSettings& h = s.heat;
+  h.enabled = heat.flag("enabled", true);
+  const std::string radius =
+      heat.choice("contact_radius", "hertz", {"hertz", "overlap", "zhou-yu-zulli"});
+  h.contact_radius = radius == "hertz"     ? ContactRadiusModel::HertzEquivalentSphere
+                     : radius == "overlap" ? ContactRadiusModel::GeometricOverlap
+                                           : ContactRadiusModel::ZhouYuZulli;
+  h.particle_particle = heat.flag("particle_particle", true);
+  h.particle_wall = heat.flag("particle_wall", true);
+  h.convection = heat.flag("convection", true);
+  const std::string nu =
+      heat.choice("nusselt", "non-spherical", {"non-spherical", "ranz-marshall", "gunn"});
+  c.coupling.nusselt = nu == "non-spherical"   ? NusseltCorrelation::NonSpherical
+                       : nu == "ranz-marshall" ? NusseltCorrelation::RanzMarshall
+                                               : NusseltCorrelation::Gunn;
+
+  // Coupling.
+  const Reader cp = top.table("coupling");
+  c.coupling.dt_cfd = cp.positive("dt_cfd", cp.number("dt_cfd", 10.0 * s.dt));
+  const double ratio = c.coupling.dt_cfd / s.dt;
+  if (std::abs(ratio - std::round(ratio)) > 1e-9 * ratio || ratio < 0.5) {
+    cp.fail("dt_cfd", fmt::format("must be a whole multiple of dem.dt = {} s; dt_cfd / dt = {}",
+                                  s.dt, ratio));
+  }
+  c.coupling.drag = cp.flag("drag", true);
+  c.coupling.buoyancy = cp.flag("buoyancy", true);
+  c.coupling.drag_area =
+      cp.choice("drag_area", "projected", {"projected", "equivalent-sphere"}) == "projected"
+          ? DragReferenceArea::Projected
+          : DragReferenceArea::EquivalentSphere;
+
+  // Settling.
+  const Reader settle = top.table("settle");
+  c.settle.enabled = settle.flag("enabled", false);
+  c.settle.max_speed = settle.positive("max_speed", settle.number("max_speed", 0.01));
+  c.settle.hold_time = settle.non_negative("hold_time", settle.number("hold_time", 0.02));
+  c.settle.max_time = settle.positive("max_time", settle.number("max_time", 5.0));
+
+  for (const std::string& section : dem_sections()) {
+    const toml::node* n = root.get(section);
+    if (n != nullptr && n->is_table()) {
+      Reader::root(root, file, dem_keys(), consumed).table(section).finish();
+    }
+  }
+  return c;
+}
+
+Engine make_engine(const DemCase& c) {
+  return Engine(c.materials, c.types, c.walls, c.settings);
+}
+
+}  // namespace bedsim::dem

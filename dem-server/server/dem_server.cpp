@@ -1,0 +1,455 @@
+#include "server/dem_server.hpp"
+
+#include <omp.h>
+#include <spdlog/spdlog.h>
+#include <sys/stat.h>
+
+#include <chrono>
+#include <cmath>
+
+#include "bedsim/config/reader.hpp"
+#include "bedsim/wire/channel.hpp"
+#include "bedsim/wire/message.hpp"
+#include "coupling/coupler.hpp"
+#include "engine/insertion.hpp"
+#include "io/case_config.hpp"
+#include "io/checkpoint.hpp"
+#include "io/observables.hpp"
+#include "io/snapshot.hpp"
+
+namespace bedsim::dem {
+
+namespace pb = ::bedsim::coupling::v1;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+/// A fatal condition the hub must hear about: the code goes into the Error message.
+struct ServerError : std::runtime_error {
+  ServerError(pb::Error::Code c, int status, const std::string& m)
+      : std::runtime_error(m), code(c), exit_status(status) {}
+  pb::Error::Code code;
+  int exit_status;
+};
+
+FluidMesh to_fluid_mesh(const pb::MeshDescription& m) {
+  FluidMesh f;
+  f.cell_count = m.cell_count();
+  f.volumes.assign(m.volumes().begin(), m.volumes().end());
+  f.centres.resize(f.cell_count);
+  for (std::size_t c = 0; c < f.cell_count && 3 * c + 2 < static_cast<std::size_t>(m.centres_size()); ++c) {
+    f.centres[c] = Vec3(m.centres(static_cast<int>(3 * c)), m.centres(static_cast<int>(3 * c + 1)),
+                        m.centres(static_cast<int>(3 * c + 2)));
+  }
+  if (m.bounds_min_size() == 3 && m.bounds_max_size() == 3) {
+    f.bounds_lo = Vec3(m.bounds_min(0), m.bounds_min(1), m.bounds_min(2));
+    f.bounds_hi = Vec3(m.bounds_max(0), m.bounds_max(1), m.bounds_max(2));
+  }
+  const pb::Lattice& l = m.lattice();
+  if (l.origin_size() == 3 && l.spacing_size() == 3 && l.dimensions_size() == 3) {
+    f.lattice_origin = Vec3(l.origin(0), l.origin(1), l.origin(2));
+    f.lattice_spacing = Vec3(l.spacing(0), l.spacing(1), l.spacing(2));
+    f.lattice_dims = {l.dimensions(0), l.dimensions(1), l.dimensions(2)};
+  }
+  f.lattice_cell.assign(l.cell().begin(), l.cell().end());
+  return f;
+}
+
+void set_field(google::protobuf::RepeatedField<double>* dst, const std::vector<double>& src) {
+  dst->Resize(static_cast<int>(src.size()), 0.0);
+  std::copy(src.begin(), src.end(), dst->mutable_data());
+}
+
+class DemServer {
+ public:
+  explicit DemServer(ServeOptions o) : opt_(std::move(o)) {}
+  int run();
+
+ private:
+  void read_case();
+  void handshake();
+  void receive_mesh();
+  void fresh_start();
+  void resume();
+  void settle();
+  void send_particle_to_fluid();
+  void advance(const pb::FluidToParticle& gas);
+  void output(const pb::Control& c, std::uint64_t of_sequence);
+  void checkpoint(const pb::Control& c, std::uint64_t of_sequence);
+  void send_ack(std::uint64_t of_sequence, const std::string& what,
+                const std::map<std::string, double>* diagnostics = nullptr);
+  void send_progress(const std::string& phase, double fraction, const std::string& message,
+                     const std::map<std::string, double>& values);
+  void watch_numerics() const;
+  pb::Envelope& envelope() {
+    out_.Clear();
+    return out_;
+  }
+
+  ServeOptions opt_;
+  DemCase case_;
+  std::unique_ptr<Engine> engine_;
+  std::unique_ptr<wire::Peer> peer_;
+  std::unique_ptr<Coupler> coupler_;
+  std::size_t cells_ = 0;
+  pb::Envelope out_, in_;
+  ExchangeFields fields_;
+  std::uint64_t step_ = 0;      // index of the last ParticleToFluid sent
+  double thermal_start_ = 0.0;  // particles' thermal energy when the clock started, J
+  int substeps_ = 1;
+  std::unique_ptr<SnapshotWriter> snapshots_;
+};
+
+int DemServer::run() {
+  try {
+    read_case();
+    handshake();
+    receive_mesh();
+    if (opt_.resume_from.empty()) {
+      fresh_start();
+    } else {
+      resume();
+    }
+    while (true) {
+      peer_->receive(in_, std::chrono::milliseconds(opt_.step_timeout_ms));
+      switch (in_.payload_case()) {
+        case pb::Envelope::kFluidToParticle:
+          wire::check_array_lengths(in_, cells_);
+          advance(in_.fluid_to_particle());
+          send_particle_to_fluid();
+          break;
+        case pb::Envelope::kControl: {
+          const pb::Control& c = in_.control();
+          if (c.kind() == pb::Control::KIND_OUTPUT) {
+            output(c, in_.sequence());
+          } else if (c.kind() == pb::Control::KIND_CHECKPOINT) {
+            checkpoint(c, in_.sequence());
+          } else if (c.kind() == pb::Control::KIND_STOP) {
+            send_ack(in_.sequence(), "stopping");
+            spdlog::info("stop at step {}, t = {:.6g} s", step_, engine_->time());
+            return 0;
+          } else {
+            throw ServerError(pb::Error::CODE_BAD_MESSAGE, 3,
+                              "unexpected control kind " + std::to_string(c.kind()));
+          }
+          break;
+        }
+        default:
+          throw ServerError(pb::Error::CODE_BAD_MESSAGE, 3,
+                            std::string("unexpected message '") + wire::payload_name(in_) +
+                                "' while waiting for FluidToParticle or Control");
+      }
+    }
+  } catch (const config::CaseError& e) {
+    spdlog::error("{}", e.what());
+    if (peer_) {
+      pb::Envelope& env = envelope();
+      env.mutable_error()->set_code(pb::Error::CODE_INTERNAL);
+      env.mutable_error()->set_message(e.what());
+      try { peer_->send(env, pb::ROLE_ORCHESTRATOR); } catch (const std::exception&) {}
+    }
+    return 2;
+  } catch (const wire::WireError& e) {
+    spdlog::error("wire: {}", e.what());
+    return e.kind() == wire::ErrorKind::PeerGone ? 4 : 5;
+  } catch (const ServerError& e) {
+    spdlog::error("{}", e.what());
+    if (peer_) {
+      pb::Envelope& env = envelope();
+      env.mutable_error()->set_code(e.code);
+      env.mutable_error()->set_message(std::string("bedsim-dem: ") + e.what());
+      try { peer_->send(env, pb::ROLE_ORCHESTRATOR); } catch (const std::exception&) {}
+    }
+    return e.exit_status;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    if (peer_) {
+      pb::Envelope& env = envelope();
+      env.mutable_error()->set_code(pb::Error::CODE_INTERNAL);
+      env.mutable_error()->set_message(std::string("bedsim-dem: ") + e.what());
+      try { peer_->send(env, pb::ROLE_ORCHESTRATOR); } catch (const std::exception&) {}
+    }
+    return 3;
+  }
+}
+
+void DemServer::read_case() {
+  const toml::table root = config::load_case(opt_.case_file);
+  auto consumed = std::make_shared<config::Consumed>();
+  case_ = read_dem_case(root, opt_.case_file, consumed);
+  omp_set_num_threads(std::max(1, opt_.threads));
+  engine_ = std::make_unique<Engine>(make_engine(case_));
+  engine_->fluid().drag = case_.coupling.drag;
+  engine_->fluid().buoyancy = case_.coupling.buoyancy;
+  engine_->fluid().drag_area = case_.coupling.drag_area;
+  engine_->fluid().nusselt = case_.coupling.nusselt;
+  substeps_ = static_cast<int>(std::lround(case_.coupling.dt_cfd / case_.settings.dt));
+  snapshots_ = std::make_unique<SnapshotWriter>(opt_.output_dir);
+}
+
+void DemServer::handshake() {
+  wire::ChannelOptions channel;
+  channel.heartbeat_interval_ms = opt_.heartbeat_interval_ms;
+  channel.heartbeat_timeout_ms = opt_.heartbeat_timeout_ms;
+  peer_ = std::make_unique<wire::Peer>(opt_.endpoint, pb::ROLE_DEM, channel);
+  pb::Envelope& hello = envelope();
+  wire::fill_hello(*hello.mutable_hello(), pb::ROLE_DEM, "bedsim-dem", opt_.case_hash);
+  hello.mutable_hello()->add_capabilities("checkpoint");
+  hello.mutable_hello()->add_capabilities("progress");
+  peer_->send(hello, pb::ROLE_ORCHESTRATOR);
+  peer_->receive(in_, std::chrono::milliseconds(opt_.step_timeout_ms));
+  if (in_.payload_case() != pb::Envelope::kHello) {
+    throw ServerError(pb::Error::CODE_BAD_MESSAGE, 3,
+                      std::string("expected the hub's Hello, got ") + wire::payload_name(in_));
+  }
+  wire::check_hello(in_.hello(), opt_.case_hash);
+}
+
+void DemServer::receive_mesh() {
+  peer_->receive(in_, std::chrono::milliseconds(opt_.step_timeout_ms));
+  if (in_.payload_case() != pb::Envelope::kMesh) {
+    throw ServerError(pb::Error::CODE_BAD_MESSAGE, 3,
+                      std::string("expected MeshDescription, got ") + wire::payload_name(in_));
+  }
+  const pb::MeshDescription& m = in_.mesh();
+  cells_ = m.cell_count();
+  wire::check_array_lengths(in_, cells_);
+  if (cells_ > 0) {
+    FluidMesh mesh = to_fluid_mesh(m);
+    const std::string problem = mesh.validate();
+    if (!problem.empty()) throw ServerError(pb::Error::CODE_BAD_MESH, 3, "fluid mesh: " + problem);
+    // Every insertion region must lie in the fluid domain: sample its corners and centre.
+    for (const InsertionSpec& ins : case_.insertions) {
+      const Vec3 shrink = 1e-6 * (ins.hi - ins.lo);
+      std::vector<Vec3> probes = {0.5 * (ins.lo + ins.hi)};
+      if (ins.region == InsertionSpec::Region::Box) {
+        for (int c = 0; c < 8; ++c) {
+          probes.emplace_back((c & 1) ? ins.hi.x() - shrink.x() : ins.lo.x() + shrink.x(),
+                              (c & 2) ? ins.hi.y() - shrink.y() : ins.lo.y() + shrink.y(),
+                              (c & 4) ? ins.hi.z() - shrink.z() : ins.lo.z() + shrink.z());
+        }
+      }
+      for (const Vec3& x : probes) {
+        if (mesh.cell_of(x) < 0) {
+          throw ServerError(
+              pb::Error::CODE_BAD_MESH, 3,
+              fmt::format("the insertion region of particles '{}' reaches ({:.4g}, {:.4g}, {:.4g}) "
+                          "m, outside the fluid mesh (bounds [{:.4g}, {:.4g}, {:.4g}] .. [{:.4g}, "
+                          "{:.4g}, {:.4g}] m): the mesh must cover the DEM domain",
+                          case_.types[ins.type].name, x.x(), x.y(), x.z(), mesh.bounds_lo.x(),
+                          mesh.bounds_lo.y(), mesh.bounds_lo.z(), mesh.bounds_hi.x(),
+                          mesh.bounds_hi.y(), mesh.bounds_hi.z()));
+        }
+      }
+    }
+    coupler_ = std::make_unique<Coupler>(std::move(mesh), *engine_);
+  }
+  send_ack(in_.sequence(), cells_ > 0 ? fmt::format("mesh of {} cells accepted", cells_)
+                                      : std::string("no fluid mesh: DEM only"));
+}
+
+void DemServer::fresh_start() {
+  const auto t0 = Clock::now();
+  for (const InsertionSpec& ins : case_.insertions) {
+    insert_particles(*engine_, ins);
+    send_progress("insertion", -1.0,
+                  fmt::format("inserted {} particles of '{}'", ins.count, case_.types[ins.type].name),
+                  {{"particles", static_cast<double>(engine_->size())}});
+  }
+  spdlog::info("inserted {} particles in {:.2f} s", engine_->size(),
+               std::chrono::duration<double>(Clock::now() - t0).count());
+  if (case_.settle.enabled) settle();
+  engine_->reset_heat_integrals();
+  thermal_start_ = engine_->thermal_energy();
+  step_ = 0;
+  engine_->exchange().reset(engine_->size());
+  if (coupler_) {
+    coupler_->map(*engine_);
+    fields_.resize(cells_);
+    coupler_->deposit_voidage(*engine_, fields_);
+  }
+  pb::Envelope& env = envelope();
+  pb::ParticleToFluid& p = *env.mutable_particle_to_fluid();
+  p.set_step(0);
+  p.set_time(engine_->time());
+  if (coupler_) {
+    set_field(p.mutable_voidage(), fields_.voidage);
+    set_field(p.mutable_drag_coefficient(), fields_.drag_coefficient);
+    set_field(p.mutable_drag_coefficient_velocity(), fields_.drag_coefficient_velocity);
+    set_field(p.mutable_explicit_force(), fields_.explicit_force);
+    set_field(p.mutable_heat_coefficient(), fields_.heat_coefficient);
+    set_field(p.mutable_heat_coefficient_temperature(), fields_.heat_coefficient_temperature);
+  }
+  (*p.mutable_diagnostics())["particles"] = static_cast<double>(engine_->size());
+  peer_->send(env, pb::ROLE_FLUID);
+}
+
+void DemServer::settle() {
+  const SettleSpec& s = case_.settle;
+  const bool heat = engine_->settings().heat.enabled;
+  engine_->settings().heat.enabled = false;  // the bed settles cold; heating starts with the gas
+  const double dt = engine_->settings().dt;
+  double calm = 0.0;
+  auto last_report = Clock::now();
+  while (true) {
+    engine_->step();
+    const double v = engine_->max_speed();
+    calm = v < s.max_speed ? calm + dt : 0.0;
+    if (calm >= s.hold_time) break;
+    if (engine_->time() > s.max_time) {
+      throw ServerError(pb::Error::CODE_NUMERICAL, 3,
+                        fmt::format("the bed did not settle within settle.max_time = {} s: the "
+                                    "fastest particle still moves at {:.3g} m/s (settle.max_speed "
+                                    "= {} m/s); raise settle.max_time or check the contact "
+                                    "parameters", s.max_time, v, s.max_speed));
+    }
+    if (Clock::now() - last_report > std::chrono::seconds(2)) {
+      last_report = Clock::now();
+      watch_numerics();
+      send_progress("settling", engine_->time() / s.max_time,
+                    fmt::format("settling: t = {:.4f} s, max speed {:.3g} m/s", engine_->time(), v),
+                    {{"time", engine_->time()}, {"max_speed", v}});
+    }
+  }
+  spdlog::info("settled after {:.4f} s (max speed below {} m/s for {} s)", engine_->time(),
+               s.max_speed, s.hold_time);
+  send_progress("settled", 1.0, fmt::format("settled after {:.4f} s", engine_->time()),
+                {{"time", engine_->time()}});
+  engine_->settings().heat.enabled = heat;
+  engine_->reset_clock();
+}
+
+void DemServer::resume() {
+  CheckpointExtras extras;
+  const Engine::State state = read_checkpoint(opt_.resume_from, opt_.case_hash, extras);
+  engine_->load_state(state);
+  step_ = static_cast<std::uint64_t>(extras.at("coupling_step"));
+  thermal_start_ = extras.at("thermal_energy_start");
+  if (coupler_) {
+    // The weights of a DEM waiting for FluidToParticle(step_) are those of its current
+    // positions, and the voidage it sent is theirs.
+    coupler_->map(*engine_);
+    fields_.resize(cells_);
+    coupler_->deposit_voidage(*engine_, fields_);
+  }
+  spdlog::info("resumed from {} at step {}, t = {:.6g} s", opt_.resume_from, step_,
+               engine_->time());
+}
+
+void DemServer::advance(const pb::FluidToParticle& gas) {
+  if (gas.step() != step_) {
+    throw ServerError(pb::Error::CODE_BAD_MESSAGE, 3,
+                      fmt::format("FluidToParticle for step {} while the DEM is at step {}",
+                                  gas.step(), step_));
+  }
+  Engine& e = *engine_;
+  if (coupler_) {
+    GasFields g;
+    g.velocity = gas.velocity().data();
+    g.temperature = gas.temperature().data();
+    g.density = gas.density().data();
+    g.viscosity = gas.viscosity().data();
+    g.conductivity = gas.conductivity().data();
+    g.heat_capacity = gas.heat_capacity().data();
+    coupler_->gas_to_particles(g, fields_.voidage, e);
+    e.fluid().active = true;
+  }
+  e.exchange().reset(e.size());
+  for (int s = 0; s < substeps_; ++s) e.step();
+  watch_numerics();
+  ++step_;
+  if (coupler_) {
+    coupler_->deposit_exchange(e, fields_);
+    coupler_->map(e);
+    coupler_->deposit_voidage(e, fields_);
+  }
+}
+
+void DemServer::send_particle_to_fluid() {
+  pb::Envelope& env = envelope();
+  pb::ParticleToFluid& p = *env.mutable_particle_to_fluid();
+  p.set_step(step_);
+  p.set_time(engine_->time());
+  if (coupler_) {
+    set_field(p.mutable_voidage(), fields_.voidage);
+    set_field(p.mutable_drag_coefficient(), fields_.drag_coefficient);
+    set_field(p.mutable_drag_coefficient_velocity(), fields_.drag_coefficient_velocity);
+    set_field(p.mutable_explicit_force(), fields_.explicit_force);
+    set_field(p.mutable_heat_coefficient(), fields_.heat_coefficient);
+    set_field(p.mutable_heat_coefficient_temperature(), fields_.heat_coefficient_temperature);
+    (*p.mutable_diagnostics())["min_voidage"] = fields_.min_voidage;
+    (*p.mutable_diagnostics())["particles_outside_fluid"] =
+        static_cast<double>(coupler_->stats().particles_outside);
+  }
+  (*p.mutable_diagnostics())["max_speed"] = engine_->max_speed();
+  (*p.mutable_diagnostics())["contacts"] = static_cast<double>(engine_->counters().contacts);
+  peer_->send(env, pb::ROLE_FLUID);
+}
+
+void DemServer::watch_numerics() const {
+  const ParticleArrays& p = engine_->particles();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const char* what = nullptr;
+    if (!p.x[i].allFinite()) what = "position";
+    else if (!p.v[i].allFinite()) what = "velocity";
+    else if (!std::isfinite(p.temperature[i])) what = "temperature";
+    if (what != nullptr) {
+      throw ServerError(pb::Error::CODE_NUMERICAL, 3,
+                        fmt::format("non-finite {} of particle {} at DEM step {} (t = {:.6g} s): "
+                                    "the DEM step is probably too large for the contact "
+                                    "stiffness (bedsim check reports the limit)",
+                                    what, p.id[i], engine_->step_count(), engine_->time()));
+    }
+  }
+}
+
+void DemServer::output(const pb::Control& c, std::uint64_t of_sequence) {
+  const DemSettings& s = engine_->settings();
+  double pixel = 0.5 * std::min({case_.types[0].shape.params().a, case_.types[0].shape.params().b,
+                                 case_.types[0].shape.params().c});
+  std::map<std::string, double> values =
+      series_values(*engine_, s.domain_lo, s.domain_hi, pixel, thermal_start_);
+  values["dem_step"] = static_cast<double>(engine_->step_count());
+  if (!c.path().empty()) snapshots_->write(*engine_, c.path(), engine_->time());
+  send_ack(of_sequence, "output", &values);
+}
+
+void DemServer::checkpoint(const pb::Control& c, std::uint64_t of_sequence) {
+  Engine::State state;
+  engine_->save_state(state);
+  const CheckpointExtras extras = {{"coupling_step", static_cast<double>(step_)},
+                                   {"thermal_energy_start", thermal_start_}};
+  const std::string path = c.path() + "/dem.state";
+  write_checkpoint(path, state, extras, opt_.case_hash);
+  send_ack(of_sequence, "checkpoint " + path);
+}
+
+void DemServer::send_ack(std::uint64_t of_sequence, const std::string& what,
+                         const std::map<std::string, double>* diagnostics) {
+  pb::Envelope& env = envelope();
+  pb::Ack& a = *env.mutable_ack();
+  a.set_of_sequence(of_sequence);
+  a.set_what(what);
+  if (diagnostics != nullptr) {
+    for (const auto& [k, v] : *diagnostics) (*a.mutable_diagnostics())[k] = v;
+  }
+  peer_->send(env, pb::ROLE_ORCHESTRATOR);
+}
+
+void DemServer::send_progress(const std::string& phase, double fraction,
+                              const std::string& message,
+                              const std::map<std::string, double>& values) {
+  pb::Envelope& env = envelope();
+  pb::Progress& p = *env.mutable_progress();
+  p.set_phase(phase);
+  p.set_fraction(fraction);
+  p.set_message(message);
+  for (const auto& [k, v] : values) (*p.mutable_values())[k] = v;
+  peer_->send(env, pb::ROLE_ORCHESTRATOR);
+}
+
+}  // namespace
+
+int serve(const ServeOptions& options) { return DemServer(options).run(); }
+
+}  // namespace bedsim::dem

@@ -1,0 +1,743 @@
+#include "coupled_run.hpp"
+
+#include <signal.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <fmt/format.h>
+
+#include <atomic>
+#include <csignal>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <optional>
+#include <sstream>
+
+#include "bedsim/proto/schema_hash.hpp"
+#include "bedsim/wire/channel.hpp"
+#include "bedsim/wire/message.hpp"
+#include "bedsim/wire/recording.hpp"
+#include "case_file.hpp"
+#include "fluid_backend.hpp"
+#include "process.hpp"
+#include "progress.hpp"
+#include "series.hpp"
+
+namespace bedsim::orch {
+
+namespace fs = std::filesystem;
+namespace pb = ::bedsim::coupling::v1;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+std::atomic<int> g_interrupt{0};
+// First SIGINT/SIGTERM: finish the step, checkpoint, stop the peers. A second one: default.
+void on_signal(int sig) {
+  g_interrupt = sig;
+  std::signal(sig, SIG_DFL);
+}
+
+/// Why a run stops early; the exit status and the message for the user.
+struct RunFailure : std::runtime_error {
+  RunFailure(int status, const std::string& m) : std::runtime_error(m), exit_status(status) {}
+  int exit_status;
+};
+
+std::string quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+/// Runs a command and captures its output (stdout and stderr). Returns the exit status.
+int capture(const std::vector<std::string>& argv, std::string& output) {
+  std::string cmd;
+  for (const std::string& a : argv) cmd += quote(a) + " ";
+  cmd += "2>&1";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (p == nullptr) return 127;
+  char buf[4096];
+  std::size_t n = 0;
+  while ((n = std::fread(buf, 1, sizeof(buf), p)) > 0) output.append(buf, n);
+  const int st = ::pclose(p);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+}
+
+void write_text(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc | std::ios::binary);
+    out << text;
+    out.flush();
+    if (!out) throw RunFailure(3, fmt::format("cannot write {} (disk full or not writable?)", tmp.string()));
+  }
+  fs::rename(tmp, path);
+}
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw RunFailure(2, fmt::format("cannot read {}", path.string()));
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string json_string(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\t': out += "\\t"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          out += fmt::format("\\u{:04x}", c);
+        } else {
+          out += c;
+        }
+    }
+  }
+  return out + "\"";
+}
+
+/// A validated case, ready to run.
+struct Prepared {
+  LoadedCase loaded;
+  RunSettings settings;
+  std::string text;  // resolved case
+  std::string hash;  // physics hash
+  std::string dem_report, fluid_report;
+};
+
+/// Loads, applies the overrides, validates every section with its owner. Throws
+/// config::CaseError or RunFailure(2) with the owner's report.
+Prepared prepare(const RunOptions& o) {
+  std::vector<std::string> sets = o.sets;
+  if (!o.fluid.empty()) sets.push_back("fluid.backend=\"" + o.fluid + "\"");
+  if (o.end_time > 0.0) sets.push_back(fmt::format("run.end_time={:.17g}", o.end_time));
+  if (o.threads > 0) sets.push_back(fmt::format("run.threads={}", o.threads));
+  Prepared p;
+  p.loaded = load_with_overrides(o.case_file, sets);
+  p.settings = read_run_settings(p.loaded);
+  p.text = resolved_text(p.loaded);
+  p.hash = physics_hash(p.loaded);
+  // Each owner checks its sections on a private copy of the resolved case.
+  char dir_template[] = "/tmp/bedsim-check-XXXXXX";
+  const char* dir = ::mkdtemp(dir_template);
+  if (dir == nullptr) throw RunFailure(3, "cannot create a temporary directory in /tmp");
+  const fs::path tmp = fs::path(dir) / "case.toml";
+  {
+    std::ofstream out(tmp);
+    out << p.text;
+  }
+  const std::string bin = executable_dir();
+  std::string failures;
+  if (capture({bin + "/bedsim-dem", "check", tmp.string()}, p.dem_report) != 0) {
+    failures += "bedsim-dem refuses the case:\n" + p.dem_report;
+  }
+  const std::vector<std::string> fluid_check = fluid_check_command(p.settings, bin, tmp.string());
+  if (!fluid_check.empty() && capture(fluid_check, p.fluid_report) != 0) {
+    failures += fmt::format("{} refuses the case:\n{}", fluid_check[0], p.fluid_report);
+  }
+  fs::remove_all(dir);
+  if (!failures.empty()) {
+    // The owner's messages name the key; point them at the user's file, not the copy.
+    std::string msg = failures;
+    for (std::size_t pos = 0; (pos = msg.find(tmp.string(), pos)) != std::string::npos;) {
+      msg.replace(pos, tmp.string().size(), o.case_file);
+      pos += o.case_file.size();
+    }
+    throw RunFailure(2, msg);
+  }
+  return p;
+}
+
+/// The state of the conductor at a cut, saved in each checkpoint.
+struct ConductorState {
+  std::uint64_t step = 0;
+  double time = 0.0;
+  double next_output = 0.0;
+  double next_snapshot = 0.0;
+  std::uint64_t snapshot_index = 0;
+  std::size_t series_rows = 0;
+  double wall_seconds = 0.0;  // wall time of the run so far (earlier sittings included)
+
+  std::string to_text() const {
+    return fmt::format("step {}\ntime {:.17g}\nnext_output {:.17g}\nnext_snapshot {:.17g}\n"
+                       "snapshot_index {}\nseries_rows {}\nwall_seconds {:.6f}\n",
+                       step, time, next_output, next_snapshot, snapshot_index, series_rows,
+                       wall_seconds);
+  }
+  static ConductorState from_text(const std::string& text, const std::string& where) {
+    ConductorState s;
+    std::istringstream in(text);
+    std::string key;
+    std::map<std::string, std::string> kv;
+    std::string value;
+    while (in >> key >> value) kv[key] = value;
+    try {
+      s.step = std::stoull(kv.at("step"));
+      s.time = std::stod(kv.at("time"));
+      s.next_output = std::stod(kv.at("next_output"));
+      s.next_snapshot = std::stod(kv.at("next_snapshot"));
+      s.snapshot_index = std::stoull(kv.at("snapshot_index"));
+      s.series_rows = std::stoull(kv.at("series_rows"));
+      s.wall_seconds = std::stod(kv.at("wall_seconds"));
+    } catch (const std::exception&) {
+      throw RunFailure(2, fmt::format("{}: not a valid conductor state (torn checkpoint?)", where));
+    }
+    return s;
+  }
+};
+
+class CoupledRun {
+ public:
+  CoupledRun(Prepared p, fs::path dir, std::string record, bool resume)
+      : p_(std::move(p)), dir_(std::move(dir)), record_(std::move(record)), resume_(resume) {}
+  int run();
+
+ private:
+  void start_children();
+  void handshake();
+  void loop();
+  void sync_point(const std::string& f2p_bytes, const pb::Envelope& f2p);
+  void output(bool snapshot);
+  void checkpoint();
+  void stop_children();
+  void write_run_json(const std::string& status, const std::string& message);
+
+  /// Waits for the next message from `from`, showing Progress messages of any peer and
+  /// turning Errors and dead children into RunFailure.
+  const pb::Envelope& await(pb::Role from, pb::Envelope::PayloadCase expected,
+                            std::string* bytes = nullptr);
+  void check_children();
+  void send(pb::Role to, pb::Envelope& env);
+  void forward(pb::Role to, const std::string& bytes, pb::Role from);
+  ChildProcess* child_for(pb::Role r);
+
+  Prepared p_;
+  fs::path dir_;
+  std::string record_;
+  bool resume_;
+  std::unique_ptr<wire::Hub> hub_;
+  std::unique_ptr<wire::RecordingWriter> recorder_;
+  std::optional<ChildProcess> dem_, fluid_;
+  std::unique_ptr<SeriesWriter> series_;
+  Progress progress_;
+  ConductorState state_;
+  std::string held_f2p_;  // bytes of the FluidToParticle held at the cut
+  pb::Envelope in_, out_;
+  std::map<std::string, double> last_dem_, last_fluid_;
+  Clock::time_point started_ = Clock::now();
+  Clock::time_point last_checkpoint_ = Clock::now();
+  double wall_before_ = 0.0;
+  std::uint64_t steps_this_sitting_ = 0;
+  bool fluid_process_ = false;
+  fs::path sock_dir_;
+};
+
+ChildProcess* CoupledRun::child_for(pb::Role r) {
+  if (r == pb::ROLE_DEM && dem_) return &*dem_;
+  if (r == pb::ROLE_FLUID && fluid_) return &*fluid_;
+  return nullptr;
+}
+
+void CoupledRun::check_children() {
+  for (std::optional<ChildProcess>* c : {&dem_, &fluid_}) {
+    if (!*c) continue;
+    if (const auto st = (*c)->poll()) {
+      throw RunFailure(3, fmt::format("{} (pid {}) {} during the run; its last log lines "
+                                      "({}):\n{}",
+                                      (*c)->name(), (*c)->pid(), st->describe(), (*c)->log_path(),
+                                      (*c)->log_tail(12)));
+    }
+  }
+}
+
+void CoupledRun::send(pb::Role to, pb::Envelope& env) {
+  hub_->send(to, env);
+  if (recorder_) {
+    recorder_->write(env.sequence(), pb::ROLE_ORCHESTRATOR, to, env.SerializeAsString());
+  }
+}
+
+void CoupledRun::forward(pb::Role to, const std::string& bytes, pb::Role /*from*/) {
+  // Recorded when received (every frame the hub receives is recorded once, with the
+  // receiver its sender addressed); a forward adds nothing new.
+  hub_->send_bytes(to, bytes);
+}
+
+const pb::Envelope& CoupledRun::await(pb::Role from, pb::Envelope::PayloadCase expected,
+                                      std::string* bytes) {
+  const auto deadline = Clock::now() + std::chrono::duration<double>(p_.settings.step_timeout);
+  while (true) {
+    check_children();
+    wire::Frame frame;
+    try {
+      frame = hub_->receive(std::chrono::milliseconds(200));
+    } catch (const wire::WireError& e) {
+      if (e.kind() == wire::ErrorKind::Timeout) {
+        if (Clock::now() > deadline) {
+          throw RunFailure(3, fmt::format("no message from {} for {} s (run.step_timeout): it is "
+                                          "stuck or stopped; see {}",
+                                          wire::role_name(from), p_.settings.step_timeout,
+                                          child_for(from) ? child_for(from)->log_path() : "its log"));
+        }
+        continue;
+      }
+      if (e.kind() == wire::ErrorKind::PeerGone) {
+        // Prefer the exit status (it says how the process died) when it is already known.
+        for (int i = 0; i < 20; ++i) {
+          check_children();
+          ::usleep(50000);
+        }
+        throw RunFailure(3, std::string("a peer disconnected: ") + e.what());
+      }
+      throw;
+    }
+    wire::parse_envelope(frame.bytes, in_);
+    if (recorder_) recorder_->write(in_.sequence(), frame.from, in_.receiver(), frame.bytes);
+    if (in_.payload_case() == pb::Envelope::kProgress) {
+      progress_.note(wire::role_name(frame.from), in_.progress().message());
+      continue;
+    }
+    if (in_.payload_case() == pb::Envelope::kError) {
+      throw RunFailure(3, fmt::format("{} reported an error (code {}): {}",
+                                      child_for(frame.from) ? child_for(frame.from)->name()
+                                                            : wire::role_name(frame.from),
+                                      pb::Error::Code_Name(in_.error().code()),
+                                      in_.error().message()));
+    }
+    if (frame.from != from || in_.payload_case() != expected) {
+      throw RunFailure(3, fmt::format("protocol: expected {} from {}, got {} from {}",
+                                      static_cast<int>(expected), wire::role_name(from),
+                                      wire::payload_name(in_), wire::role_name(frame.from)));
+    }
+    if (bytes != nullptr) *bytes = std::move(frame.bytes);
+    return in_;
+  }
+}
+
+void CoupledRun::start_children() {
+  const std::string bin = executable_dir();
+  fs::create_directories(dir_ / "logs");
+  // A private directory for the ipc socket (0700); the run directory itself when its path is
+  // short enough for the 107-byte limit, else one under /tmp.
+  sock_dir_ = dir_ / ".ipc";
+  if ((sock_dir_ / "hub.sock").string().size() + 6 > 100) {
+    char t[] = "/tmp/bedsim-ipc-XXXXXX";
+    const char* d = ::mkdtemp(t);
+    if (d == nullptr) throw RunFailure(3, "cannot create a private socket directory in /tmp");
+    sock_dir_ = d;
+  }
+  fs::remove_all(sock_dir_ / "hub.sock");
+  const std::string endpoint = wire::ipc_endpoint(sock_dir_.string(), "hub");
+  wire::ChannelOptions ch;
+  ch.heartbeat_interval_ms = p_.settings.heartbeat_interval_ms;
+  ch.heartbeat_timeout_ms = p_.settings.heartbeat_timeout_ms;
+  hub_ = std::make_unique<wire::Hub>(endpoint, ch);
+  if (!record_.empty()) {
+    wire::rec::RecordingHeader h;
+    h.set_case_hash(p_.hash);
+    h.set_case_text(p_.text);
+    h.set_software_version(wire::kSoftwareVersion);
+    recorder_ = std::make_unique<wire::RecordingWriter>(record_, h);
+  }
+  const fs::path ckpt = resume_ ? fs::path(read_text(dir_ / "checkpoints" / "latest")) : fs::path();
+  std::vector<std::string> dem = {bin + "/bedsim-dem", "serve",
+                                  "--endpoint", endpoint,
+                                  "--case", (dir_ / "case.resolved.toml").string(),
+                                  "--case-hash", p_.hash,
+                                  "--out", dir_.string(),
+                                  "--threads", std::to_string(p_.settings.threads),
+                                  "--heartbeat-interval-ms", std::to_string(p_.settings.heartbeat_interval_ms),
+                                  "--heartbeat-timeout-ms", std::to_string(p_.settings.heartbeat_timeout_ms),
+                                  "--step-timeout-ms", std::to_string(static_cast<long>(1000.0 * p_.settings.step_timeout))};
+  if (resume_) {
+    dem.push_back("--resume");
+    dem.push_back((dir_ / "checkpoints" / ckpt / "dem.state").string());
+  }
+  dem_.emplace("bedsim-dem", dem, (dir_ / "logs" / "dem.log").string());
+  FluidLaunch launch = prepare_fluid(p_.settings, p_.loaded.directory, dir_, bin, endpoint, p_.hash,
+                                     resume_ ? (dir_ / "checkpoints" / ckpt / "fluid").string() : "");
+  if (!launch.argv.empty()) {
+    fluid_.emplace(launch.name, launch.argv, (dir_ / "logs" / "fluid.log").string(), launch.env,
+                   launch.workdir);
+    fluid_process_ = true;
+  }
+}
+
+void CoupledRun::handshake() {
+  std::vector<pb::Role> peers = {pb::ROLE_DEM};
+  if (fluid_process_) peers.push_back(pb::ROLE_FLUID);
+  std::map<pb::Role, bool> said_hello;
+  while (said_hello.size() < peers.size()) {
+    check_children();
+    wire::Frame frame;
+    try {
+      frame = hub_->receive(std::chrono::milliseconds(200));
+    } catch (const wire::WireError& e) {
+      if (e.kind() == wire::ErrorKind::Timeout) {
+        if (Clock::now() - started_ > std::chrono::seconds(120)) {
+          throw RunFailure(3, "the peers did not say Hello within 120 s; see the logs in " +
+                                  (dir_ / "logs").string());
+        }
+        continue;
+      }
+      throw;
+    }
+    pb::Envelope env;
+    wire::parse_envelope(frame.bytes, env);
+    if (recorder_) recorder_->write(env.sequence(), frame.from, env.receiver(), frame.bytes);
+    if (env.payload_case() != pb::Envelope::kHello) {
+      throw RunFailure(3, fmt::format("{} sent {} before its Hello", wire::role_name(frame.from),
+                                      wire::payload_name(env)));
+    }
+    try {
+      wire::check_hello(env.hello(), p_.hash);
+    } catch (const wire::WireError& e) {
+      pb::Envelope err;
+      err.mutable_error()->set_code(pb::Error::CODE_VERSION_MISMATCH);
+      err.mutable_error()->set_message(e.what());
+      send(frame.from, err);
+      throw RunFailure(3, fmt::format("{} refused at the handshake: {}", env.hello().program(), e.what()));
+    }
+    said_hello[frame.from] = true;
+    pb::Envelope hello;
+    wire::fill_hello(*hello.mutable_hello(), pb::ROLE_ORCHESTRATOR, "bedsim", p_.hash);
+    send(frame.from, hello);
+  }
+  // The mesh: from the fluid, or an empty one for a DEM-only run.
+  if (fluid_process_) {
+    std::string bytes;
+    await(pb::ROLE_FLUID, pb::Envelope::kMesh, &bytes);
+    forward(pb::ROLE_DEM, bytes, pb::ROLE_FLUID);
+  } else {
+    // A DEM-only run: a mesh of no cells (bounds and lattice present but empty).
+    pb::Envelope mesh;
+    pb::MeshDescription& m = *mesh.mutable_mesh();
+    m.set_cell_count(0);
+    for (int d = 0; d < 3; ++d) {
+      m.add_bounds_min(0.0);
+      m.add_bounds_max(0.0);
+      m.mutable_lattice()->add_origin(0.0);
+      m.mutable_lattice()->add_spacing(1.0);
+      m.mutable_lattice()->add_dimensions(0);
+    }
+    send(pb::ROLE_DEM, mesh);
+  }
+  std::string ack;
+  await(pb::ROLE_DEM, pb::Envelope::kAck, &ack);
+  progress_.note("dem", in_.ack().what());
+  if (fluid_process_) forward(pb::ROLE_FLUID, ack, pb::ROLE_DEM);
+}
+
+void CoupledRun::output(bool snapshot) {
+  for (pb::Role r : {pb::ROLE_DEM, pb::ROLE_FLUID}) {
+    if (r == pb::ROLE_FLUID && !fluid_process_) continue;
+    pb::Envelope env;
+    pb::Control& c = *env.mutable_control();
+    c.set_kind(pb::Control::KIND_OUTPUT);
+    c.set_step(state_.step);
+    c.set_time(state_.time);
+    if (snapshot) {
+      c.set_path(r == pb::ROLE_DEM
+                     ? (dir_ / "particles" / fmt::format("particles_{:06d}.vtp", state_.snapshot_index)).string()
+                     : (dir_ / "fluid").string());
+    }
+    send(r, env);
+    const pb::Envelope& ack = await(r, pb::Envelope::kAck);
+    std::map<std::string, double>& target = r == pb::ROLE_DEM ? last_dem_ : last_fluid_;
+    target.clear();
+    for (const auto& [k, v] : ack.ack().diagnostics()) target[k] = v;
+  }
+  series_->add(state_.time, state_.step, last_dem_, last_fluid_);
+  state_.series_rows = series_->rows();
+  if (snapshot) ++state_.snapshot_index;
+}
+
+void CoupledRun::checkpoint() {
+  const fs::path name = fmt::format("step-{:010d}", state_.step);
+  const fs::path dir = dir_ / "checkpoints" / name;
+  fs::create_directories(dir / "fluid");
+  for (pb::Role r : {pb::ROLE_DEM, pb::ROLE_FLUID}) {
+    if (r == pb::ROLE_FLUID && !fluid_process_) continue;
+    pb::Envelope env;
+    pb::Control& c = *env.mutable_control();
+    c.set_kind(pb::Control::KIND_CHECKPOINT);
+    c.set_step(state_.step);
+    c.set_time(state_.time);
+    c.set_path((r == pb::ROLE_DEM ? dir : dir / "fluid").string());
+    send(r, env);
+    await(r, pb::Envelope::kAck);
+  }
+  state_.wall_seconds = wall_before_ + std::chrono::duration<double>(Clock::now() - started_).count();
+  write_text(dir / "f2p.bin", held_f2p_);
+  write_text(dir / "conductor.state", state_.to_text());
+  // The checkpoint counts only once `latest` names it: a crash before leaves the previous one.
+  const std::string previous = fs::exists(dir_ / "checkpoints" / "latest")
+                                   ? read_text(dir_ / "checkpoints" / "latest")
+                                   : std::string();
+  write_text(dir_ / "checkpoints" / "latest", name.string());
+  // Keep the latest two.
+  for (const auto& entry : fs::directory_iterator(dir_ / "checkpoints")) {
+    const std::string n = entry.path().filename().string();
+    if (entry.is_directory() && n != name.string() && n != previous) fs::remove_all(entry.path());
+  }
+  last_checkpoint_ = Clock::now();
+}
+
+void CoupledRun::sync_point(const std::string& f2p_bytes, const pb::Envelope& f2p) {
+  (void)f2p;
+  held_f2p_ = f2p_bytes;
+  const double tol = 1e-9 * std::max(1.0, p_.settings.end_time);
+  const bool at_end = state_.time >= p_.settings.end_time - tol;
+  const bool snap_due = p_.settings.snapshot_interval > 0.0 && state_.time >= state_.next_snapshot - tol;
+  if (state_.time >= state_.next_output - tol || at_end || snap_due) {
+    output(snap_due || (at_end && p_.settings.snapshot_interval > 0.0));
+    while (state_.next_output <= state_.time + tol) state_.next_output += p_.settings.output_interval;
+    if (snap_due) {
+      while (state_.next_snapshot <= state_.time + tol) state_.next_snapshot += p_.settings.snapshot_interval;
+    }
+  }
+  const double since = std::chrono::duration<double>(Clock::now() - last_checkpoint_).count();
+  const bool interrupted = g_interrupt != 0;
+  if (at_end || interrupted || since >= p_.settings.checkpoint_interval) checkpoint();
+  progress_.update(state_.time, p_.settings.end_time, state_.step, last_dem_);
+  if (interrupted) {
+    stop_children();
+    throw RunFailure(130, fmt::format("interrupted by signal {} at t = {:.6g} s; a checkpoint "
+                                      "was written", g_interrupt.load(), state_.time));
+  }
+}
+
+void CoupledRun::loop() {
+  std::string bytes;
+  if (resume_) {
+    // Both peers wait at the cut: the DEM for the held FluidToParticle(k).
+    forward(pb::ROLE_DEM, held_f2p_, pb::ROLE_FLUID);
+  }
+  while (true) {
+    await(pb::ROLE_DEM, pb::Envelope::kParticleToFluid, &bytes);
+    const std::uint64_t k = in_.particle_to_fluid().step();
+    const double t = in_.particle_to_fluid().time();
+    pb::Envelope f2p;
+    std::string f2p_bytes;
+    if (fluid_process_) {
+      forward(pb::ROLE_FLUID, bytes, pb::ROLE_DEM);
+      await(pb::ROLE_FLUID, pb::Envelope::kFluidToParticle, &f2p_bytes);
+      f2p = in_;
+    } else {
+      pb::Envelope& e = out_;
+      e.Clear();
+      e.mutable_fluid_to_particle()->set_step(k);
+      e.mutable_fluid_to_particle()->set_time(t);
+      e.set_protocol_version(wire::kProtocolVersion);
+      e.set_sender(pb::ROLE_FLUID);
+      e.set_receiver(pb::ROLE_DEM);
+      e.set_sequence(k + 1);
+      f2p_bytes = e.SerializeAsString();
+      f2p = e;
+      if (recorder_) recorder_->write(e.sequence(), pb::ROLE_ORCHESTRATOR, pb::ROLE_DEM, f2p_bytes);
+    }
+    state_.step = k;
+    state_.time = t;
+    ++steps_this_sitting_;
+    sync_point(f2p_bytes, f2p);
+    if (state_.time >= p_.settings.end_time - 1e-9 * std::max(1.0, p_.settings.end_time)) return;
+    forward(pb::ROLE_DEM, f2p_bytes, pb::ROLE_FLUID);
+  }
+}
+
+void CoupledRun::stop_children() {
+  for (pb::Role r : {pb::ROLE_DEM, pb::ROLE_FLUID}) {
+    if (r == pb::ROLE_FLUID && !fluid_process_) continue;
+    pb::Envelope env;
+    env.mutable_control()->set_kind(pb::Control::KIND_STOP);
+    send(r, env);
+    await(r, pb::Envelope::kAck);
+  }
+  for (std::optional<ChildProcess>* c : {&dem_, &fluid_}) {
+    if (!*c) continue;
+    const ExitStatus st = (*c)->stop(30.0);
+    if (st.signal != 0 || st.code != 0) {
+      throw RunFailure(3, fmt::format("{} {} after STOP; see {}", (*c)->name(), st.describe(),
+                                      (*c)->log_path()));
+    }
+  }
+}
+
+void CoupledRun::write_run_json(const std::string& status, const std::string& message) {
+  const double wall = wall_before_ + std::chrono::duration<double>(Clock::now() - started_).count();
+  const double sitting = std::chrono::duration<double>(Clock::now() - started_).count();
+  std::string j = "{\n";
+  j += fmt::format("  \"status\": {},\n  \"message\": {},\n", json_string(status), json_string(message));
+  j += fmt::format("  \"software\": {},\n  \"protocol_version\": {},\n  \"schema_hash\": {},\n",
+                   json_string(wire::kSoftwareVersion), wire::kProtocolVersion,
+                   json_string(wire::kSchemaHash));
+  j += fmt::format("  \"case\": {},\n  \"case_file\": {},\n  \"case_hash\": {},\n",
+                   json_string(p_.settings.name), json_string(p_.loaded.file), json_string(p_.hash));
+  j += fmt::format("  \"fluid_backend\": {},\n  \"threads\": {},\n", json_string(p_.settings.backend),
+                   p_.settings.threads);
+  j += fmt::format("  \"simulated_time\": {:.10g},\n  \"end_time\": {:.10g},\n  \"coupling_steps\": {},\n",
+                   state_.time, p_.settings.end_time, state_.step);
+  j += fmt::format("  \"timings\": {{\"wall_seconds\": {:.3f}, \"this_sitting_seconds\": {:.3f}, "
+                   "\"coupling_steps_this_sitting\": {}, \"coupling_steps_per_second\": {:.4g}}},\n",
+                   wall, sitting, steps_this_sitting_,
+                   sitting > 0 ? static_cast<double>(steps_this_sitting_) / sitting : 0.0);
+  j += fmt::format("  \"models_dem\": {},\n  \"models_fluid\": {},\n", json_string(p_.dem_report),
+                   json_string(p_.fluid_report));
+  j += fmt::format("  \"resolved_case\": {}\n}}\n", json_string(p_.text));
+  write_text(dir_ / "run.json", j);
+}
+
+int CoupledRun::run() {
+  if (resume_) {
+    const std::string latest = read_text(dir_ / "checkpoints" / "latest");
+    state_ = ConductorState::from_text(read_text(dir_ / "checkpoints" / latest / "conductor.state"),
+                                       (dir_ / "checkpoints" / latest / "conductor.state").string());
+    held_f2p_ = read_text(dir_ / "checkpoints" / latest / "f2p.bin");
+    wall_before_ = state_.wall_seconds;
+    if (state_.time >= p_.settings.end_time - 1e-9 * std::max(1.0, p_.settings.end_time)) {
+      std::cerr << fmt::format("bedsim resume: {} already reached its end time {} s; pass "
+                               "--end-time with a later time to continue it\n",
+                               dir_.string(), p_.settings.end_time);
+      return 2;
+    }
+  }
+  series_ = std::make_unique<SeriesWriter>((dir_ / "series.csv").string(), state_.series_rows, resume_);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  std::signal(SIGPIPE, SIG_IGN);
+  write_run_json("running", "");
+  try {
+    start_children();
+    handshake();
+    loop();
+    stop_children();
+    progress_.finish(state_.time, p_.settings.end_time);
+    write_run_json("done", "");
+    std::cerr << fmt::format("bedsim: done: t = {:.6g} s, {} coupling steps, {:.1f} s wall; "
+                             "results in {}\n",
+                             state_.time, state_.step,
+                             std::chrono::duration<double>(Clock::now() - started_).count(),
+                             dir_.string());
+    return 0;
+  } catch (const RunFailure& e) {
+    progress_.finish(state_.time, p_.settings.end_time);
+    std::cerr << "bedsim: " << e.what() << "\n";
+    const bool have_ckpt = fs::exists(dir_ / "checkpoints" / "latest");
+    if (have_ckpt) {
+      std::cerr << fmt::format("bedsim: the last checkpoint ({}) is intact: `bedsim resume {}` "
+                               "continues from it\n",
+                               read_text(dir_ / "checkpoints" / "latest"), dir_.string());
+    }
+    write_run_json(e.exit_status == 130 ? "interrupted" : "failed", e.what());
+    for (std::optional<ChildProcess>* c : {&dem_, &fluid_}) {
+      if (*c) (*c)->stop(0.5);
+    }
+    return e.exit_status;
+  } catch (const std::exception& e) {
+    progress_.finish(state_.time, p_.settings.end_time);
+    std::cerr << "bedsim: " << e.what() << "\n";
+    write_run_json("failed", e.what());
+    for (std::optional<ChildProcess>* c : {&dem_, &fluid_}) {
+      if (*c) (*c)->stop(0.5);
+    }
+    return 3;
+  }
+}
+
+}  // namespace
+
+int check_command(const RunOptions& o) {
+  try {
+    const Prepared p = prepare(o);
+    std::cout << fmt::format("case {} ({}): valid\n", p.settings.name, o.case_file);
+    std::cout << fmt::format("  fluid backend: {}\n  end time {} s, output every {} s, snapshots "
+                             "every {} s, checkpoints every {} s of wall time, {} DEM threads\n",
+                             p.settings.backend, p.settings.end_time, p.settings.output_interval,
+                             p.settings.snapshot_interval, p.settings.checkpoint_interval,
+                             p.settings.threads);
+    std::cout << p.dem_report;
+    if (!p.fluid_report.empty()) std::cout << p.fluid_report;
+    std::cout << fmt::format("  physics hash {}\n", p.hash);
+    return 0;
+  } catch (const config::CaseError& e) {
+    std::cerr << "bedsim check: " << e.what() << "\n";
+    return 2;
+  } catch (const RunFailure& e) {
+    std::cerr << "bedsim check: " << e.what() << "\n";
+    return e.exit_status;
+  }
+}
+
+int run_command(const RunOptions& o) {
+  Prepared p;
+  try {
+    p = prepare(o);
+  } catch (const config::CaseError& e) {
+    std::cerr << "bedsim run: " << e.what() << "\n";
+    return 2;
+  } catch (const RunFailure& e) {
+    std::cerr << "bedsim run: " << e.what() << "\n";
+    return e.exit_status;
+  }
+  const fs::path dir = o.out_dir.empty() ? fs::path("runs") / p.settings.name : fs::path(o.out_dir);
+  if (fs::exists(dir) && !fs::is_empty(dir)) {
+    if (!o.force) {
+      std::cerr << fmt::format("bedsim run: {} exists and is not empty; nothing was changed. "
+                               "Choose another --out, `bedsim resume {}` to continue it, or "
+                               "--force to replace it\n",
+                               dir.string(), dir.string());
+      return 2;
+    }
+    fs::remove_all(dir);
+  }
+  fs::create_directories(dir);
+  write_text(dir / "case.toml", read_text(o.case_file));
+  write_text(dir / "case.resolved.toml", p.text);
+  write_text(dir / "case.dir", fs::absolute(p.loaded.directory).string());
+  return CoupledRun(std::move(p), dir, o.record, false).run();
+}
+
+int resume_command(const std::string& run_dir, double end_time, int threads) {
+  const fs::path dir(run_dir);
+  if (!fs::exists(dir / "checkpoints" / "latest")) {
+    std::cerr << fmt::format("bedsim resume: {} has no checkpoint (checkpoints/latest missing)\n",
+                             run_dir);
+    return 2;
+  }
+  RunOptions o;
+  o.case_file = (dir / "case.resolved.toml").string();
+  o.end_time = end_time;
+  o.threads = threads;
+  Prepared p;
+  try {
+    p = prepare(o);
+    // Relative paths in the case refer to the original case directory.
+    if (fs::exists(dir / "case.dir")) {
+      std::string d = read_text(dir / "case.dir");
+      while (!d.empty() && (d.back() == '\n' || d.back() == ' ')) d.pop_back();
+      p.loaded.directory = d;
+    }
+  } catch (const config::CaseError& e) {
+    std::cerr << "bedsim resume: " << e.what() << "\n";
+    return 2;
+  } catch (const RunFailure& e) {
+    std::cerr << "bedsim resume: " << e.what() << "\n";
+    return e.exit_status;
+  }
+  if (end_time > 0.0 || threads > 0) write_text(dir / "case.resolved.toml", p.text);
+  return CoupledRun(std::move(p), dir, "", true).run();
+}
+
+}  // namespace bedsim::orch

@@ -1,0 +1,43 @@
+// bedsim run / resume: the conductor of a coupled run (docs/orchestrator.md).
+//
+// bedsim binds the hub (a ZeroMQ ROUTER in a private directory of the run), starts bedsim-dem
+// and the fluid backend as child processes, checks their Hellos, forwards the mesh to the DEM
+// and then, each coupling step k, forwards ParticleToFluid(k) to the fluid and
+// FluidToParticle(k) back to the DEM. Between the two forwards both peers wait: that is the
+// consistent cut where bedsim asks for outputs (series row, snapshots) and checkpoints (at a
+// wall-clock interval and at the end). With --fluid none bedsim itself answers every
+// ParticleToFluid with an empty FluidToParticle.
+//
+// A resumed run restarts both peers from the latest checkpoint (each restores its state at
+// that cut), truncates series.csv to the rows written before it, re-sends the held
+// FluidToParticle(k) to the DEM and continues: the results equal an uninterrupted run's.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace bedsim::orch {
+
+struct RunOptions {
+  std::string case_file;
+  std::vector<std::string> sets;  // --set KEY=VALUE, in order
+  std::string fluid;              // --fluid (overrides fluid.backend) or empty
+  std::string out_dir;            // --out (default runs/<case name>)
+  double end_time = -1.0;         // --end-time (overrides run.end_time) or < 0
+  int threads = 0;                // --threads (overrides run.threads) or 0
+  std::string record;             // --record FILE or empty
+  bool force = false;             // --force: replace an existing run directory
+};
+
+/// `bedsim run`: returns the process exit status (0 done, 2 bad input, 3 a peer failed,
+/// 130 interrupted).
+int run_command(const RunOptions& options);
+
+/// `bedsim check`: validates and reports; runs nothing. Returns 0 or 2.
+int check_command(const RunOptions& options);
+
+/// `bedsim resume DIR`: continues from the latest checkpoint. [in] end_time: a later end time
+/// or < 0 for the case's; threads: 0 for the case's.
+int resume_command(const std::string& run_dir, double end_time, int threads);
+
+}  // namespace bedsim::orch

@@ -1,0 +1,114 @@
+#include "fluid_backend.hpp"
+
+#include <sys/wait.h>
+
+#include <fmt/format.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+namespace bedsim::orch {
+
+namespace fs = std::filesystem;
+
+std::vector<std::string> fluid_check_command(const RunSettings& s, const std::string& bin,
+                                             const std::string& case_path) {
+  if (s.backend == "prescribed") return {bin + "/bedsim-fluid-prescribed", "check", case_path};
+  if (s.backend == "builtin") return {bin + "/bedsim-fluid", "check", case_path};
+  return {};
+}
+
+namespace {
+
+/// Runs an OpenFOAM utility in a case directory with its output in a log; throws on failure.
+void run_utility(const std::vector<std::string>& argv, const fs::path& case_dir,
+                 const fs::path& log) {
+  std::string cmd = "cd '" + case_dir.string() + "' && WM_PROJECT_DIR=/usr/share/openfoam";
+  for (const std::string& a : argv) cmd += " '" + a + "'";
+  cmd += " > '" + log.string() + "' 2>&1";
+  const int st = std::system(cmd.c_str());
+  if (st != 0) {
+    std::ifstream in(log);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (text.size() > 2000) text = text.substr(text.size() - 2000);
+    throw std::runtime_error(fmt::format("{} failed in {} (status {}); log {}:\n{}", argv[0],
+                                         case_dir.string(), WEXITSTATUS(st), log.string(), text));
+  }
+}
+
+}  // namespace
+
+FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
+                          const std::string& run_dir, const std::string& bin,
+                          const std::string& endpoint, const std::string& hash,
+                          const std::string& resume_path) {
+  FluidLaunch l;
+  const fs::path run(run_dir);
+  const std::string resolved = (run / "case.resolved.toml").string();
+  if (s.backend == "none") return l;
+  if (s.backend == "prescribed" || s.backend == "builtin") {
+    l.name = s.backend == "prescribed" ? "bedsim-fluid-prescribed" : "bedsim-fluid";
+    l.argv = {bin + "/" + l.name, "serve", "--endpoint", endpoint, "--case", resolved,
+              "--case-hash", hash, "--out", run_dir,
+              "--heartbeat-interval-ms", std::to_string(s.heartbeat_interval_ms),
+              "--heartbeat-timeout-ms", std::to_string(s.heartbeat_timeout_ms)};
+    if (!resume_path.empty()) {
+      l.argv.push_back("--resume");
+      l.argv.push_back(resume_path);
+    }
+    return l;
+  }
+  if (s.backend == "openfoam") {
+    l.name = "bedsimFoam";
+    const fs::path foam = run / "fluid" / "openfoam";
+    if (resume_path.empty()) {
+      const fs::path tmpl = fs::path(case_dir) / s.openfoam_template;
+      if (!fs::exists(tmpl / "system" / "controlDict")) {
+        throw std::runtime_error(fmt::format(
+            "fluid.openfoam.template: {} is not an OpenFOAM case folder (no system/controlDict)",
+            tmpl.string()));
+      }
+      fs::create_directories(foam.parent_path());
+      fs::copy(tmpl, foam, fs::copy_options::recursive | fs::copy_options::overwrite_existing);
+      std::ofstream props(foam / "constant" / "bedsimProperties");
+      props << "/*--------------------------------*- C++ -*----------------------------------*\\\n"
+               "  Written by bedsim from the case file; edit the case file, not this.\n"
+               "\\*---------------------------------------------------------------------------*/\n"
+               "FoamFile\n{\n    version     2.0;\n    format      ascii;\n    class       "
+               "dictionary;\n    object      bedsimProperties;\n}\n\n";
+      props << fmt::format("inletVelocity       {:.17g};\n", s.inlet_velocity);
+      props << fmt::format("inletTemperature    {:.17g};\n", s.inlet_temperature);
+      props << fmt::format("initialTemperature  {:.17g};\n", s.initial_temperature);
+      props << fmt::format("pressure0           {:.17g};\n", s.pressure0);
+      props << "molarMass           0.0289647;\n";
+      props << "gravity             (0 0 -9.81);\n";
+      if (s.lattice_spacing > 0.0) props << fmt::format("latticeSpacing      {:.17g};\n", s.lattice_spacing);
+      props.close();
+      run_utility({"blockMesh"}, foam, run / "logs" / "blockMesh.log");
+      if (s.openfoam_processes > 1) {
+        run_utility({"decomposePar", "-force"}, foam, run / "logs" / "decomposePar.log");
+      }
+    }
+    std::vector<std::string> solver = {bin + "/bedsimFoam", "-case", foam.string(), "-endpoint",
+                                       endpoint, "-caseHash", hash};
+    if (!resume_path.empty()) {
+      solver.push_back("-resumeFrom");
+      solver.push_back(resume_path);
+    }
+    if (s.openfoam_processes > 1) {
+      l.argv = {"mpirun", "--allow-run-as-root", "--oversubscribe", "-np",
+                std::to_string(s.openfoam_processes)};
+      l.argv.insert(l.argv.end(), solver.begin(), solver.end());
+      l.argv.push_back("-parallel");
+    } else {
+      l.argv = solver;
+    }
+    l.env = {"WM_PROJECT_DIR=/usr/share/openfoam"};
+    return l;
+  }
+  throw std::runtime_error("fluid backend '" + s.backend + "' is not available in this build");
+}
+
+}  // namespace bedsim::orch

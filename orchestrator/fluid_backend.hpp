@@ -1,0 +1,36 @@
+// How bedsim starts each fluid backend (docs/orchestrator.md):
+//   none        no process: bedsim answers the DEM itself
+//   prescribed  bedsim-fluid-prescribed serve ... (a given gas state)
+//   builtin     bedsim-fluid serve ...
+//   openfoam    bedsimFoam on a copy of the case's OpenFOAM folder in RUN/fluid/openfoam,
+//               constant/bedsimProperties written from [fluid.openfoam], blockMesh run (and
+//               decomposePar + mpirun for several processes)
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "case_file.hpp"
+
+namespace bedsim::orch {
+
+struct FluidLaunch {
+  std::string name;               // for messages, e.g. "bedsimFoam"
+  std::vector<std::string> argv;  // empty: no process
+  std::vector<std::string> env;
+  std::string workdir;
+};
+
+/// The backend's `check` command line for a case file, or empty when it has none.
+std::vector<std::string> fluid_check_command(const RunSettings& s, const std::string& bin,
+                                             const std::string& case_path);
+
+/// Prepares the backend's files in the run directory (fresh runs) and returns how to start it.
+/// [in] resume_path: the fluid part of the checkpoint to resume from, or empty.
+/// Throws std::runtime_error naming the step that failed (e.g. blockMesh, with its log).
+FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
+                          const std::string& run_dir, const std::string& bin,
+                          const std::string& endpoint, const std::string& hash,
+                          const std::string& resume_path);
+
+}  // namespace bedsim::orch

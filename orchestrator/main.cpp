@@ -1,0 +1,68 @@
+// bedsim: the orchestrator of a CFD-DEM heat-transfer run.
+//
+//   bedsim run CASE [--fluid openfoam|builtin|prescribed|none] [--set KEY=VALUE]... [--out DIR]
+//                   [--end-time T] [--threads N] [--record FILE] [--force]
+//   bedsim check CASE [--fluid ...] [--set KEY=VALUE]...
+//   bedsim resume DIR [--end-time T] [--threads N]
+//   bedsim keys [--markdown]
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+
+#include "case_file.hpp"
+#include "coupled_run.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"bedsim: CFD-DEM heat transfer in beds of super-ellipsoid particles"};
+  app.require_subcommand(1);
+
+  bedsim::orch::RunOptions run;
+  auto add_case_options = [&](CLI::App* cmd) {
+    cmd->add_option("case", run.case_file, "Case file (TOML)")->required()->check(CLI::ExistingFile);
+    cmd->add_option("--fluid", run.fluid, "Fluid backend: openfoam, builtin, prescribed or none")
+        ->check(CLI::IsMember({"openfoam", "builtin", "prescribed", "none"}));
+    cmd->add_option("--set", run.sets, "Override a case key, KEY=VALUE (TOML value)");
+    cmd->add_option("--end-time", run.end_time, "Simulated end time, s");
+    cmd->add_option("--threads", run.threads, "DEM threads")->check(CLI::PositiveNumber);
+  };
+  CLI::App* run_cmd = app.add_subcommand("run", "Run a case");
+  add_case_options(run_cmd);
+  run_cmd->add_option("--out", run.out_dir, "Run directory (default runs/<case name>)");
+  run_cmd->add_option("--record", run.record, "Record every message to FILE");
+  run_cmd->add_flag("--force", run.force, "Replace an existing run directory");
+
+  CLI::App* check_cmd = app.add_subcommand("check", "Validate a case, print models and limits; run nothing");
+  add_case_options(check_cmd);
+
+  std::string resume_dir;
+  double resume_end = -1.0;
+  int resume_threads = 0;
+  CLI::App* resume_cmd = app.add_subcommand("resume", "Continue a run from its last checkpoint");
+  resume_cmd->add_option("dir", resume_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
+  resume_cmd->add_option("--end-time", resume_end, "A later end time, s");
+  resume_cmd->add_option("--threads", resume_threads, "DEM threads")->check(CLI::PositiveNumber);
+
+  bool markdown = false;
+  CLI::App* keys_cmd = app.add_subcommand("keys", "List bedsim's own case keys");
+  keys_cmd->add_flag("--markdown", markdown, "As a Markdown table");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (*run_cmd) return bedsim::orch::run_command(run);
+  if (*check_cmd) return bedsim::orch::check_command(run);
+  if (*resume_cmd) return bedsim::orch::resume_command(resume_dir, resume_end, resume_threads);
+  if (*keys_cmd) {
+    if (markdown) {
+      std::cout << bedsim::config::markdown(bedsim::orch::orchestrator_keys(), "Orchestrator keys (bedsim)");
+    } else {
+      for (const auto& k : bedsim::orch::orchestrator_keys()) {
+        std::cout << k.path << "  [" << k.type << ", " << k.unit << ", default " << k.default_value
+                  << "]  " << k.description << "\n";
+      }
+    }
+  }
+  return 0;
+}

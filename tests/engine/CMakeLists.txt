@@ -1,0 +1,1 @@
+bedsim_add_tests(engine unit bedsim_dem)

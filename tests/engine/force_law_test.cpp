@@ -1,0 +1,111 @@
+// Linear spring-dashpot law: restitution, friction cone, tangential spring rotation.
+#include "contact/force_law.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace bedsim::dem {
+namespace {
+
+// Scenario: two point masses collide head on under the law, integrated with velocity Verlet
+// (the damping sees the half-step velocity, as in the engine). The rebound speed over the
+// approach speed tends to e as the step shrinks (zeta(e) makes e exact for the continuous
+// oscillator); the discrete error is first order in dt, largest for strong damping.
+double rebound_ratio(double e, int steps_per_contact) {
+  ContactLaw law;
+  law.k_n = 7000.0;
+  law.k_t = 2000.0;
+  law.restitution = e;
+  law.friction = 0.3;
+  law.derive();
+  const double m = 1.46e-4, m_eff = 0.5 * m;
+  const double t_contact = M_PI / std::sqrt(law.k_n / m_eff);
+  const double dt = t_contact / steps_per_contact;
+  double xa = 0.0, xb = 0.0011, va = 0.5, vb = -0.5;  // centres 1 mm apart when touching
+  const double contact_distance = 0.001;
+  auto force_on_b = [&]() {
+    const double delta = contact_distance - (xb - xa);
+    if (delta <= 0.0) return 0.0;
+    Vec3 xi = Vec3::Zero();
+    double fn = 0.0;
+    return spring_dashpot(law, m_eff, Vec3::UnitX(), delta, Vec3(vb - va, 0, 0), dt, xi, fn).x();
+  };
+  double f = force_on_b();
+  for (int s = 0; s < 100 * steps_per_contact; ++s) {
+    va -= 0.5 * dt * f / m;
+    vb += 0.5 * dt * f / m;
+    xa += dt * va;
+    xb += dt * vb;
+    f = force_on_b();
+    va -= 0.5 * dt * f / m;
+    vb += 0.5 * dt * f / m;
+  }
+  return (vb - va) / 1.0;
+}
+
+TEST(ForceLaw, HeadOnCollisionRestitution) {
+  EXPECT_NEAR(rebound_ratio(1.0, 20), 1.0, 1e-3);
+  EXPECT_NEAR(rebound_ratio(0.9, 20), 0.9, 0.02 * 0.9);
+  EXPECT_NEAR(rebound_ratio(0.9, 40), 0.9, 0.01 * 0.9);
+  // First-order convergence for strong damping: halving dt halves the error.
+  const double err40 = std::abs(rebound_ratio(0.5, 40) - 0.5);
+  const double err80 = std::abs(rebound_ratio(0.5, 80) - 0.5);
+  EXPECT_LT(err80, 0.012 * 0.5);
+  EXPECT_GT(err40 / err80, 1.7);
+  EXPECT_LT(err40 / err80, 2.3);
+}
+
+// Scenario: a sliding contact whose spring force exceeds the friction cone is cut back to
+// mu |F_n| and the spring truncated consistently: recomputing with zero tangential motion
+// gives the same capped force.
+TEST(ForceLaw, FrictionConeAndTruncation) {
+  ContactLaw law;
+  law.k_n = 7000.0;
+  law.k_t = 2000.0;
+  law.restitution = 0.9;
+  law.friction = 0.3;
+  law.derive();
+  const Vec3 n = Vec3::UnitZ();
+  Vec3 xi(1e-3, 0.0, 0.0);  // large spring: 2 N against a normal force of 0.7 N
+  double fn = 0.0;
+  const Vec3 f = spring_dashpot(law, 1e-4, n, 1e-4, Vec3::Zero(), 1e-5, xi, fn);
+  EXPECT_NEAR(fn, 0.7, 1e-12);
+  const Vec3 ft = f - f.dot(n) * n;
+  EXPECT_NEAR(ft.norm(), 0.3 * 0.7, 1e-12);
+  EXPECT_LT(ft.x(), 0.0);  // opposes the spring extension
+  double fn2 = 0.0;
+  const Vec3 f2 = spring_dashpot(law, 1e-4, n, 1e-4, Vec3::Zero(), 1e-5, xi, fn2);
+  EXPECT_LT((f2 - f).norm(), 1e-12);
+}
+
+// Scenario: the contact normal turns by 30 degrees between steps; the stored spring is turned
+// into the new tangent plane with its length kept (frame indifference of the history).
+TEST(ForceLaw, SpringRotatesIntoNewTangentPlane) {
+  ContactLaw law;
+  law.k_n = 1000.0;
+  law.k_t = 1.0;  // tiny: no sliding
+  law.restitution = 1.0;
+  law.friction = 10.0;
+  law.derive();
+  Vec3 xi(2e-5, 0.0, 0.0);
+  const Vec3 n = Eigen::AngleAxisd(M_PI / 6.0, Vec3::UnitY()) * Vec3::UnitZ();
+  double fn = 0.0;
+  spring_dashpot(law, 1e-4, n, 1e-4, Vec3::Zero(), 1e-5, xi, fn);
+  EXPECT_NEAR(xi.norm(), 2e-5, 1e-18);
+  EXPECT_NEAR(xi.dot(n), 0.0, 1e-18);
+}
+
+TEST(ForceLaw, DampingRatioFromRestitution) {
+  ContactLaw law;
+  law.restitution = 0.9;
+  law.derive();
+  // zeta = -ln e / sqrt(pi^2 + ln^2 e), independently evaluated: e = 0.9 -> 0.03351
+  EXPECT_NEAR(law.zeta, 0.0335184, 1e-6);
+  law.restitution = 1.0;
+  law.derive();
+  EXPECT_EQ(law.zeta, 0.0);
+}
+
+}  // namespace
+}  // namespace bedsim::dem

@@ -1,0 +1,109 @@
+// Verlet neighbour list: the same pairs as a brute-force search, consistent indices, history
+// carried across rebuilds.
+#include "contact/neighbor_list.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+#include <set>
+#include <utility>
+
+namespace bedsim::dem {
+namespace {
+
+struct Cloud {
+  std::vector<Vec3> x;
+  std::vector<double> r;
+};
+
+Cloud random_cloud(int n, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 0.05);
+  std::uniform_real_distribution<double> ur(0.001, 0.003);
+  Cloud c;
+  for (int i = 0; i < n; ++i) {
+    c.x.emplace_back(u(rng), u(rng), 2.0 * u(rng));
+    c.r.push_back(ur(rng));
+  }
+  return c;
+}
+
+// Scenario: 2000 polydisperse spheres in a box (some outside the grid box); the list holds
+// exactly the pairs a brute-force O(N^2) search finds within r_i + r_j + skin.
+TEST(NeighborList, MatchesBruteForce) {
+  Cloud c = random_cloud(2000, 7);
+  c.x[5] = Vec3(-0.2, 0.0, 0.0);  // outside the grid box
+  c.x[6] = Vec3(-0.2, 0.001, 0.0);
+  const double skin = 0.0005;
+  NeighborList list;
+  list.build(c.x, c.r, skin, Vec3(0, 0, 0), Vec3(0.05, 0.05, 0.1));
+  std::set<std::pair<std::uint32_t, std::uint32_t>> expected, got;
+  for (std::uint32_t i = 0; i < c.x.size(); ++i) {
+    for (std::uint32_t j = i + 1; j < c.x.size(); ++j) {
+      const double reach = c.r[i] + c.r[j] + skin;
+      if ((c.x[i] - c.x[j]).squaredNorm() < reach * reach) expected.emplace(i, j);
+    }
+  }
+  for (std::size_t i = 0; i < list.particle_count(); ++i) {
+    for (std::uint32_t p = list.begin(i); p < list.end(i); ++p) {
+      EXPECT_EQ(list.first()[p], i);
+      if (p > list.begin(i)) {
+        EXPECT_LT(list.second()[p - 1], list.second()[p]);
+      }
+      got.emplace(static_cast<std::uint32_t>(i), list.second()[p]);
+    }
+  }
+  EXPECT_EQ(got, expected);
+  EXPECT_TRUE(got.count({5, 6}));
+  // Reverse index: every pair appears once, under its second member, in ascending first.
+  std::size_t reverse_total = 0;
+  for (std::size_t j = 0; j < list.particle_count(); ++j) {
+    for (std::uint32_t k = list.rbegin(j); k < list.rend(j); ++k) {
+      const std::uint32_t p = list.reverse_pairs()[k];
+      EXPECT_EQ(list.second()[p], j);
+      if (k > list.rbegin(j)) {
+        EXPECT_LT(list.first()[list.reverse_pairs()[k - 1]], list.first()[p]);
+      }
+      ++reverse_total;
+    }
+  }
+  EXPECT_EQ(reverse_total, list.pair_count());
+}
+
+// Scenario: particles move by less, then by more than half the skin; the rebuild flag follows,
+// and per-pair data survive the rebuild for the pairs that remain.
+TEST(NeighborList, RebuildCriterionAndTransfer) {
+  Cloud c = random_cloud(500, 11);
+  const double skin = 0.001;
+  NeighborList a;
+  a.build(c.x, c.r, skin, Vec3::Zero(), Vec3(0.05, 0.05, 0.1));
+  EXPECT_FALSE(a.needs_rebuild(c.x));
+  std::vector<Vec3> moved = c.x;
+  moved[3].x() += 0.49 * skin;
+  EXPECT_FALSE(a.needs_rebuild(moved));
+  moved[3].x() += 0.02 * skin;
+  EXPECT_TRUE(a.needs_rebuild(moved));
+
+  std::vector<double> data(a.pair_count());
+  for (std::size_t p = 0; p < data.size(); ++p) {
+    data[p] = 1000.0 * a.first()[p] + a.second()[p];
+  }
+  moved[3].x() += 0.01;  // particle 3 leaves its neighbours
+  NeighborList b;
+  b.build(moved, c.r, skin, Vec3::Zero(), Vec3(0.05, 0.05, 0.1));
+  std::vector<double> carried;
+  NeighborList::transfer(a, data, b, carried, -1.0);
+  ASSERT_EQ(carried.size(), b.pair_count());
+  std::size_t kept = 0;
+  for (std::size_t p = 0; p < carried.size(); ++p) {
+    const double id = 1000.0 * b.first()[p] + b.second()[p];
+    if (carried[p] >= 0.0) {
+      EXPECT_EQ(carried[p], id);
+      ++kept;
+    }
+  }
+  EXPECT_GT(kept, a.pair_count() / 2);
+}
+
+}  // namespace
+}  // namespace bedsim::dem

@@ -1,0 +1,193 @@
+// bedsim run / check / resume as a user runs them: real processes over the wire.
+#include <gtest/gtest.h>
+
+#include <dirent.h>
+#include <signal.h>
+
+#include <cmath>
+#include <filesystem>
+#include <thread>
+
+#include "support/process_runner.hpp"
+
+namespace bedsim::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// A small box scene: `count` particles of the paper's cylinder (or spheres), steel, poured
+/// into a 20 x 20 mm box; `extra` is appended (more sections or keys).
+std::string box_case(int count, double end_time, const std::string& extra = "",
+                     bool cylinders = true) {
+  const std::string shape = cylinders ? "a = 1e-3\nb = 1e-3\nc = 3e-3\ns1 = 20\ns2 = 2\n"
+                                      : "a = 1.65e-3\nb = 1.65e-3\nc = 1.65e-3\n";
+  return "[case]\nname = \"box\"\n\n[run]\nend_time = " + std::to_string(end_time) +
+         "\noutput_interval = 0.01\nsnapshot_interval = 0.02\nthreads = 2\n\n"
+         "[materials.steel]\ndensity = 7874.0\nyoungs_modulus = 194.02e9\npoisson_ratio = 0.3\n"
+         "heat_capacity = 500.0\nconductivity = 16.3\n\n"
+         "[particles.pins]\nmaterial = \"steel\"\n" + shape +
+         "count = " + std::to_string(count) + "\ninitial_temperature = 298.15\n"
+         "[particles.pins.insertion]\nlo = [0.0, 0.0, 0.0]\nhi = [0.02, 0.02, 0.06]\n\n"
+         "[walls.bottom]\npoint = [0, 0, 0]\nnormal = [0, 0, 1]\nthermal = \"isothermal\"\n"
+         "temperature = 373.15\n"
+         "[walls.x0]\npoint = [0, 0, 0]\nnormal = [1, 0, 0]\n"
+         "[walls.x1]\npoint = [0.02, 0, 0]\nnormal = [-1, 0, 0]\n"
+         "[walls.y0]\npoint = [0, 0, 0]\nnormal = [0, 1, 0]\n"
+         "[walls.y1]\npoint = [0, 0.02, 0]\nnormal = [0, -1, 0]\n\n"
+         "[dem]\ndt = 2e-5\ndomain_lo = [0, 0, 0]\ndomain_hi = [0.02, 0.02, 0.08]\n"
+         "[dem.particle_particle]\nk_n = 7000.0\nk_t = 2000.0\nrestitution = 0.9\nfriction = 0.3\n\n"
+         "[coupling]\ndt_cfd = 1e-4\n" + extra;
+}
+
+// Scenario: a DEM-only pouring run of 60 cylinders writes series.csv with the documented
+// columns, one row per output interval, orientation fractions that sum to one, and particle
+// snapshots that VTK's own XML reader (python3-vtk9, the reader ParaView uses) parses with the
+// right number of points and arrays.
+TEST(BedsimRun, DemOnlyPourWritesSeriesAndValidVtk) {
+  TempDir tmp;
+  write_file(tmp.path() / "case.toml", box_case(60, 0.05));
+  const ProcessResult r = run_process({bin("bedsim"), "run", tmp.str("case.toml"), "--out", tmp.str("run")}, 300);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Csv s = read_csv(tmp.path() / "run" / "series.csv");
+  for (const char* c : {"time", "T_mean", "T_std", "T_min", "T_max", "T_surface_mean", "T_surface_max",
+                        "Q_conduction_wall", "Q_convection", "orient_0_30", "orient_30_60", "orient_60_90"}) {
+    EXPECT_TRUE(s.has(c)) << c;
+  }
+  ASSERT_EQ(s.rows, 6u);  // t = 0, 0.01, ..., 0.05
+  for (std::size_t i = 0; i < s.rows; ++i) {
+    EXPECT_NEAR(s["time"][i], 0.01 * static_cast<double>(i), 1e-12);
+    // Written with 12 significant digits: three roundings of at most 5e-13 each.
+    EXPECT_NEAR(s["orient_0_30"][i] + s["orient_30_60"][i] + s["orient_60_90"][i], 1.0, 2e-12);
+    EXPECT_EQ(s["particles"][i], 60.0);
+    EXPECT_EQ(s["escaped"][i], 0.0);
+  }
+  const fs::path vtp = tmp.path() / "run" / "particles" / "particles_000001.vtp";
+  ASSERT_TRUE(fs::exists(vtp));
+  const ProcessResult py = run_process(
+      {"/usr/bin/python3", "-c",
+       "import sys, vtk\n"
+       "r = vtk.vtkXMLPolyDataReader(); r.SetFileName(sys.argv[1]); r.Update()\n"
+       "o = r.GetOutput(); pd = o.GetPointData()\n"
+       "print(o.GetNumberOfPoints(), o.GetNumberOfVerts(), pd.GetNumberOfArrays(),\n"
+       "      pd.GetArray('temperature').GetRange()[0])\n",
+       vtp.string()},
+      60);
+  ASSERT_EQ(py.exit_code, 0) << py.output;
+  std::istringstream out(py.output);
+  int points = 0, verts = 0, arrays = 0;
+  double t_min = 0.0;
+  out >> points >> verts >> arrays >> t_min;
+  EXPECT_EQ(points, 60);
+  EXPECT_EQ(verts, 60);
+  EXPECT_EQ(arrays, 10);
+  EXPECT_NEAR(t_min, 298.15, 1e-6);
+  const std::string pvd = read_file(tmp.path() / "run" / "particles" / "particles.pvd");
+  EXPECT_NE(pvd.find("particles_000003.vtp"), std::string::npos);
+}
+
+std::vector<pid_t> pids_of(const std::string& needle) {
+  std::vector<pid_t> out;
+  DIR* d = ::opendir("/proc");
+  while (dirent* e = ::readdir(d)) {
+    const pid_t pid = static_cast<pid_t>(std::atoi(e->d_name));
+    if (pid <= 0) continue;
+    std::string cmd = read_file(fs::path("/proc") / e->d_name / "cmdline");
+    for (char& c : cmd) if (c == '\0') c = ' ';
+    if (cmd.find(needle) != std::string::npos) out.push_back(pid);
+  }
+  ::closedir(d);
+  return out;
+}
+
+// Scenario: bedsim-dem is killed with SIGKILL in the middle of a run. bedsim exits non-zero
+// within seconds, naming the process and the signal; the last checkpoint is intact and
+// `bedsim resume` finishes the run with a series.csv byte-identical to an uninterrupted run's.
+TEST(BedsimRun, DemKilledMidRunResumesBitIdentical) {
+  TempDir tmp;
+  write_file(tmp.path() / "case.toml",
+             box_case(40, 0.2, "", false) + "\n");
+  // Frequent checkpoints so one exists when the process is killed.
+  const std::vector<std::string> sets = {"--set", "run.checkpoint_interval=0.3"};
+  std::vector<std::string> ref = {bin("bedsim"), "run", tmp.str("case.toml"), "--out", tmp.str("ref")};
+  ref.insert(ref.end(), sets.begin(), sets.end());
+  const ProcessResult uninterrupted = run_process(ref, 300);
+  ASSERT_EQ(uninterrupted.exit_code, 0) << uninterrupted.output;
+
+  std::vector<std::string> run = {bin("bedsim"), "run", tmp.str("case.toml"), "--out", tmp.str("killed")};
+  run.insert(run.end(), sets.begin(), sets.end());
+  ProcessResult killed;
+  std::thread runner([&] { killed = run_process(run, 300); });
+  // Wait for a checkpoint, then kill the DEM server of this run.
+  const fs::path latest = tmp.path() / "killed" / "checkpoints" / "latest";
+  for (int i = 0; i < 3000 && !fs::exists(latest); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const std::vector<pid_t> dem = pids_of("bedsim-dem serve --endpoint ipc://" + tmp.str("killed"));
+  ASSERT_EQ(dem.size(), 1u);
+  const auto t_kill = std::chrono::steady_clock::now();
+  ::kill(dem[0], SIGKILL);
+  runner.join();
+  const double reaction = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_kill).count();
+  EXPECT_NE(killed.exit_code, 0);
+  EXPECT_LT(reaction, 10.0);
+  EXPECT_NE(killed.output.find("bedsim-dem"), std::string::npos) << killed.output;
+  EXPECT_NE(killed.output.find("SIGKILL"), std::string::npos) << killed.output;
+  ASSERT_TRUE(fs::exists(latest));
+
+  const ProcessResult resumed = run_process({bin("bedsim"), "resume", tmp.str("killed")}, 300);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_EQ(read_file(tmp.path() / "killed" / "series.csv"), read_file(tmp.path() / "ref" / "series.csv"));
+}
+
+struct BadInput {
+  const char* what;
+  std::vector<std::string> sets;  // --set overrides that break the case
+  std::string must_mention;       // in the message
+};
+
+// Scenario: a case file with a mistake is refused before anything runs: exit status 2, a
+// message naming the file, the key and what was expected, and no output directory created.
+TEST(BedsimRun, BadInputIsRefusedWithoutWritingAnything) {
+  TempDir tmp;
+  write_file(tmp.path() / "case.toml", box_case(10, 0.01));
+  const std::vector<BadInput> cases = {
+      {"unknown key", {"dem.particle_particle.k_nn=1"}, "dem.particle_particle.k_nn"},
+      {"negative stiffness", {"dem.particle_particle.k_n=-5"}, "dem.particle_particle.k_n"},
+      {"time step above the critical step", {"dem.dt=5e-4", "coupling.dt_cfd=1e-3"}, "critical step"},
+      {"unknown section", {"physics.g=1"}, "physics"},
+      {"bad restitution", {"dem.particle_particle.restitution=1.5"}, "restitution"},
+  };
+  for (const BadInput& b : cases) {
+    const fs::path out = tmp.path() / "out";
+    std::vector<std::string> argv = {bin("bedsim"), "run", tmp.str("case.toml"), "--out", out.string()};
+    for (const std::string& s : b.sets) {
+      argv.push_back("--set");
+      argv.push_back(s);
+    }
+    const ProcessResult r = run_process(argv, 60);
+    EXPECT_EQ(r.exit_code, 2) << b.what << ": " << r.output;
+    EXPECT_NE(r.output.find(b.must_mention), std::string::npos) << b.what << ": " << r.output;
+    EXPECT_NE(r.output.find(tmp.str("case.toml")), std::string::npos) << b.what << ": " << r.output;
+    EXPECT_FALSE(fs::exists(out)) << b.what;
+  }
+  const ProcessResult missing = run_process({bin("bedsim"), "run", tmp.str("nope.toml")}, 60);
+  EXPECT_EQ(missing.exit_code, 2) << missing.output;
+  EXPECT_NE(missing.output.find("nope.toml"), std::string::npos) << missing.output;
+}
+
+// Scenario: a run directory that holds an earlier run is never overwritten without --force.
+TEST(BedsimRun, ExistingRunDirectoryIsKeptWithoutForce) {
+  TempDir tmp;
+  write_file(tmp.path() / "case.toml", box_case(5, 0.01));
+  fs::create_directories(tmp.path() / "out");
+  write_file(tmp.path() / "out" / "series.csv", "earlier results\n");
+  const ProcessResult r = run_process({bin("bedsim"), "run", tmp.str("case.toml"), "--out", tmp.str("out")}, 60);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--force"), std::string::npos) << r.output;
+  EXPECT_EQ(read_file(tmp.path() / "out" / "series.csv"), "earlier results\n");
+  const ProcessResult f = run_process({bin("bedsim"), "run", tmp.str("case.toml"), "--out", tmp.str("out"), "--force"}, 120);
+  EXPECT_EQ(f.exit_code, 0) << f.output;
+  EXPECT_NE(read_file(tmp.path() / "out" / "series.csv"), "earlier results\n");
+}
+
+}  // namespace
+}  // namespace bedsim::test
