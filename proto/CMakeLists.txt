@@ -43,6 +43,9 @@ if(NOT BEDSIM_WIRE_SRCS)
 endif()
 add_library(bedsim_wire STATIC ${BEDSIM_WIRE_SRCS})
 target_include_directories(bedsim_wire PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(bedsim_wire PUBLIC bedsim_proto_gen PkgConfig::ZMQ Threads::Threads)
+# zlib for the recorder's CRC-32 (already a dependency of libprotobuf).
+find_package(ZLIB REQUIRED)
+target_link_libraries(bedsim_wire PUBLIC bedsim_proto_gen PkgConfig::ZMQ Threads::Threads
+                                  PRIVATE ZLIB::ZLIB)
 set_target_properties(bedsim_wire PROPERTIES POSITION_INDEPENDENT_CODE ON)
 bedsim_target_options(bedsim_wire)

@@ -56,10 +56,17 @@ class Hub {
   /// Throws Timeout, PeerGone (naming the role that disconnected) or Protocol (unknown
   /// routing id).
   Frame receive(std::chrono::milliseconds timeout);
+  /// The same into a caller's frame, whose byte buffer is reused (no allocation per message
+  /// once it has grown to the largest message).
+  void receive(Frame& frame, std::chrono::milliseconds timeout);
 
-  /// Sends raw bytes to a connected peer (a forward: no re-encoding).
+  /// Sends raw bytes to a connected peer (a forward: no re-encoding). Throws PeerGone if the
+  /// peer is not connected() (every peer speaks first), Protocol for a role other than dem
+  /// or fluid, Timeout if the peer has not taken its queued messages within the heartbeat
+  /// time-out.
   void send_bytes(pb::Role to, const std::string& bytes);
-  /// Stamps version, the hub's sequence number, sender = orchestrator, receiver, and sends.
+  /// Stamps version, the hub's sequence number, sender = orchestrator, receiver, and sends;
+  /// throws as send_bytes().
   void send(pb::Role to, pb::Envelope& envelope);
 
   /// True once the peer has sent at least one message and has not disconnected since.

@@ -1,0 +1,214 @@
+// Envelope helpers: role and payload names, the array-length contract of the step and mesh
+// messages (coupling.proto), and the handshake checks (DESIGN.md, "Wire protocol").
+#include "bedsim/wire/message.hpp"
+
+#include <string>
+#include <unistd.h>
+
+#include "bedsim/proto/schema_hash.hpp"
+#include "bedsim/wire/error.hpp"
+
+namespace bedsim::wire {
+
+const char* role_name(pb::Role role) {
+  switch (role) {
+    case pb::ROLE_DEM:
+      return "dem";
+    case pb::ROLE_FLUID:
+      return "fluid";
+    case pb::ROLE_ORCHESTRATOR:
+      return "orchestrator";
+    default:
+      return "unspecified";
+  }
+}
+
+pb::Role role_from_name(const std::string& name) {
+  if (name == "dem") return pb::ROLE_DEM;
+  if (name == "fluid") return pb::ROLE_FLUID;
+  if (name == "orchestrator") return pb::ROLE_ORCHESTRATOR;
+  return pb::ROLE_UNSPECIFIED;
+}
+
+const char* payload_name(const pb::Envelope& envelope) {
+  switch (envelope.payload_case()) {
+    case pb::Envelope::kHello:
+      return "hello";
+    case pb::Envelope::kMesh:
+      return "mesh";
+    case pb::Envelope::kParticleToFluid:
+      return "particle_to_fluid";
+    case pb::Envelope::kFluidToParticle:
+      return "fluid_to_particle";
+    case pb::Envelope::kControl:
+      return "control";
+    case pb::Envelope::kError:
+      return "error";
+    case pb::Envelope::kAck:
+      return "ack";
+    case pb::Envelope::PAYLOAD_NOT_SET:
+      return "none";
+  }
+  return "none";
+}
+
+namespace {
+
+// How many values an array must hold: `per_cell` values for each of `cells` cells, or a fixed
+// count when `cells` is 0 and `per_cell` is the count; `optional` arrays may also be empty.
+struct Expected {
+  std::uint64_t per_item;
+  std::uint64_t items;
+  const char* item;  // "cell", "voxel" or nullptr for a fixed count
+  bool optional;
+};
+
+void expect_length(const char* message, const char* field, int actual, const Expected& e) {
+  const std::uint64_t want = e.per_item * e.items;
+  const auto have = static_cast<std::uint64_t>(actual);
+  if (have == want || (e.optional && have == 0)) return;
+  std::string what = std::string(message) + "." + field + " holds " + std::to_string(have) +
+                     " values, expected " + std::to_string(want);
+  if (e.item != nullptr) {
+    what += " (" + std::to_string(e.per_item) + " per " + e.item + " x " + std::to_string(e.items) +
+            " " + e.item + "s)";
+  }
+  if (e.optional) what += " or none";
+  what +=
+      ": the sender built it for another mesh or left it half filled; every array must "
+      "match the cell count of the accepted MeshDescription (coupling.proto)";
+  throw WireError(ErrorKind::ArrayLength, what);
+}
+
+Expected cells(std::uint64_t per_cell, std::uint64_t n, bool optional = false) {
+  return {per_cell, n, "cell", optional};
+}
+Expected fixed(std::uint64_t count, bool optional = false) {
+  return {count, 1, nullptr, optional};
+}
+
+void check_particle_to_fluid(const pb::ParticleToFluid& m, std::uint64_t n) {
+  const char* name = "ParticleToFluid";
+  expect_length(name, "voidage", m.voidage_size(), cells(1, n));
+  expect_length(name, "drag_coefficient", m.drag_coefficient_size(), cells(1, n));
+  expect_length(name, "drag_coefficient_velocity", m.drag_coefficient_velocity_size(), cells(3, n));
+  expect_length(name, "explicit_force", m.explicit_force_size(), cells(3, n, true));
+  expect_length(name, "heat_coefficient", m.heat_coefficient_size(), cells(1, n));
+  expect_length(name, "heat_coefficient_temperature", m.heat_coefficient_temperature_size(),
+                cells(1, n));
+}
+
+void check_fluid_to_particle(const pb::FluidToParticle& m, std::uint64_t n) {
+  const char* name = "FluidToParticle";
+  expect_length(name, "velocity", m.velocity_size(), cells(3, n));
+  expect_length(name, "temperature", m.temperature_size(), cells(1, n));
+  expect_length(name, "density", m.density_size(), cells(1, n));
+  expect_length(name, "viscosity", m.viscosity_size(), cells(1, n));
+  expect_length(name, "conductivity", m.conductivity_size(), cells(1, n));
+  expect_length(name, "heat_capacity", m.heat_capacity_size(), cells(1, n));
+  expect_length(name, "pressure_gradient", m.pressure_gradient_size(), cells(3, n, true));
+}
+
+void check_mesh(const pb::MeshDescription& m, std::uint64_t n) {
+  if (m.cell_count() != n) {
+    throw WireError(ErrorKind::ArrayLength,
+                    "MeshDescription.cell_count is " + std::to_string(m.cell_count()) +
+                        ", expected " + std::to_string(n) +
+                        ": check the mesh against the cell count it announces");
+  }
+  const char* name = "MeshDescription";
+  expect_length(name, "centres", m.centres_size(), cells(3, n));
+  expect_length(name, "volumes", m.volumes_size(), cells(1, n));
+  expect_length(name, "bounds_min", m.bounds_min_size(), fixed(3));
+  expect_length(name, "bounds_max", m.bounds_max_size(), fixed(3));
+  expect_length(name, "gravity", m.gravity_size(), fixed(3, true));
+  const pb::Lattice& lattice = m.lattice();
+  const char* lname = "MeshDescription.lattice";
+  expect_length(lname, "origin", lattice.origin_size(), fixed(3));
+  expect_length(lname, "spacing", lattice.spacing_size(), fixed(3));
+  expect_length(lname, "dimensions", lattice.dimensions_size(), fixed(3));
+  // nx ny nz are uint32, so their product fits in 96 bits; check it in two steps to stay in
+  // 64 bits: any lattice that big could not be sent anyway (a message is below 2 GiB).
+  const std::uint64_t nxny = std::uint64_t{lattice.dimensions(0)} * lattice.dimensions(1);
+  const std::uint64_t nz = lattice.dimensions(2);
+  if (nz != 0 && nxny > (std::uint64_t{1} << 40) / nz) {
+    throw WireError(ErrorKind::ArrayLength,
+                    "MeshDescription.lattice.dimensions " + std::to_string(lattice.dimensions(0)) +
+                        " x " + std::to_string(lattice.dimensions(1)) + " x " + std::to_string(nz) +
+                        " is more voxels than a message can hold: use a " + "coarser lattice");
+  }
+  expect_length(lname, "cell", lattice.cell_size(), Expected{1, nxny * nz, "voxel", false});
+}
+
+std::string peer_label(pb::Role role) {
+  switch (role) {
+    case pb::ROLE_DEM:
+      return "dem peer";
+    case pb::ROLE_FLUID:
+      return "fluid peer";
+    case pb::ROLE_ORCHESTRATOR:
+      return "orchestrator";
+    default:
+      return "peer of unspecified role";
+  }
+}
+
+std::string or_none(const std::string& s) {
+  return s.empty() ? std::string("(none)") : s;
+}
+
+}  // namespace
+
+void check_array_lengths(const pb::Envelope& envelope, std::uint64_t cell_count) {
+  switch (envelope.payload_case()) {
+    case pb::Envelope::kParticleToFluid:
+      check_particle_to_fluid(envelope.particle_to_fluid(), cell_count);
+      break;
+    case pb::Envelope::kFluidToParticle:
+      check_fluid_to_particle(envelope.fluid_to_particle(), cell_count);
+      break;
+    case pb::Envelope::kMesh:
+      check_mesh(envelope.mesh(), cell_count);
+      break;
+    default:
+      break;  // no per-cell arrays
+  }
+}
+
+void check_hello(const pb::Hello& theirs, const std::string& our_case_hash) {
+  const std::string who = peer_label(theirs.role());
+  if (theirs.protocol_version() != kProtocolVersion) {
+    throw WireError(ErrorKind::VersionMismatch,
+                    who + " speaks protocol " + std::to_string(theirs.protocol_version()) +
+                        ", this build speaks " + std::to_string(kProtocolVersion) +
+                        ": rebuild both from the same source (" + who + " reports '" +
+                        theirs.software_version() + "', this build is '" + kSoftwareVersion + "')");
+  }
+  if (theirs.schema_hash() != kSchemaHash) {
+    throw WireError(ErrorKind::SchemaMismatch,
+                    who + " was built from a coupling.proto with SHA-256 " +
+                        or_none(theirs.schema_hash()) + ", this build from " + kSchemaHash +
+                        ": rebuild both from the same source");
+  }
+  if (theirs.case_hash() != our_case_hash) {
+    throw WireError(ErrorKind::CaseMismatch,
+                    who + " was given a case with SHA-256 " + or_none(theirs.case_hash()) +
+                        ", this process has " + or_none(our_case_hash) +
+                        ": start both from the same resolved case (the orchestrator passes it "
+                        "to every peer)");
+  }
+}
+
+void fill_hello(pb::Hello& hello, pb::Role role, const std::string& program,
+                const std::string& case_hash) {
+  hello.Clear();
+  hello.set_role(role);
+  hello.set_protocol_version(kProtocolVersion);
+  hello.set_software_version(kSoftwareVersion);
+  hello.set_schema_hash(kSchemaHash);
+  hello.set_case_hash(case_hash);
+  hello.set_pid(static_cast<std::int64_t>(::getpid()));
+  hello.set_program(program);
+}
+
+}  // namespace bedsim::wire

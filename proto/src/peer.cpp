@@ -1,0 +1,166 @@
+// A DEM server's or fluid backend's end of the wire: one DEALER socket connected to the
+// hub's ROUTER, with routing id role_name(role) (channel.hpp, docs/transport.md).
+#include <algorithm>
+#include <cerrno>
+#include <string>
+
+#include <zmq.h>
+
+#include "bedsim/wire/channel.hpp"
+#include "codec.hpp"
+#include "zmq_socket.hpp"
+
+namespace bedsim::wire {
+
+struct Peer::Impl {
+  Impl(const std::string& hub_endpoint, pb::Role peer_role, const ChannelOptions& opts)
+      : options(opts),
+        role(peer_role),
+        endpoint(hub_endpoint),
+        dealer(context, ZMQ_DEALER),
+        monitor(context, dealer, ZMQ_EVENT_CONNECTED | ZMQ_EVENT_DISCONNECTED) {
+    if (role != pb::ROLE_DEM && role != pb::ROLE_FLUID) {
+      throw WireError(ErrorKind::Protocol, std::string("a peer is 'dem' or 'fluid', not '") +
+                                               role_name(role) +
+                                               "': only those two connect to the hub");
+    }
+    detail::configure(dealer, options);
+    dealer.set(ZMQ_ROUTING_ID, std::string(role_name(role)), "ZMQ_ROUTING_ID");
+    if (zmq_connect(dealer.get(), endpoint.c_str()) != 0) {
+      detail::throw_zmq(ErrorKind::Io, std::string("the ") + role_name(role) +
+                                           " peer cannot connect to " + endpoint);
+    }
+  }
+
+  // Members in destruction order reversed, as in Hub::Impl.
+  ChannelOptions options;
+  pb::Role role;
+  std::string endpoint;
+  detail::SendBuffers buffers;
+  detail::Context context;
+  detail::Socket dealer;
+  detail::Monitor monitor;
+  detail::Message in;
+  detail::Message extra;
+  std::uint64_t sequence = 0;
+  bool ever_connected = false;
+  // Sticky: messages in flight when the connection dropped are lost, so the exchange cannot
+  // go on even if ZeroMQ reconnects to a hub at the same endpoint.
+  bool gone = false;
+
+  void drain_events() {
+    detail::Monitor::Event event;
+    while (monitor.next(event)) {
+      if (event.event == ZMQ_EVENT_CONNECTED) ever_connected = true;
+      if (event.event == ZMQ_EVENT_DISCONNECTED && ever_connected) gone = true;
+    }
+  }
+
+  [[noreturn]] void throw_gone() const {
+    throw WireError(ErrorKind::PeerGone,
+                    std::string("the ") + role_name(role) +
+                        " peer lost its connection to the hub at " + endpoint +
+                        ": the orchestrator's process ended, or it stopped answering "
+                        "heartbeats for " +
+                        std::to_string(options.heartbeat_timeout_ms) +
+                        " ms; this process should exit");
+  }
+
+  bool try_receive(pb::Envelope& envelope) {
+    if (zmq_msg_recv(in.get(), dealer.get(), ZMQ_DONTWAIT) < 0) {
+      if (zmq_errno() == EAGAIN) return false;
+      detail::throw_zmq(ErrorKind::Io, std::string("the ") + role_name(role) +
+                                           " peer cannot receive from " + endpoint);
+    }
+    std::size_t extra_frames = 0;
+    while (in.more() && zmq_msg_recv(extra.get(), dealer.get(), ZMQ_DONTWAIT) >= 0) {
+      ++extra_frames;
+      if (!extra.more()) break;
+    }
+    if (extra_frames > 0) {
+      throw WireError(ErrorKind::Malformed,
+                      "a message of " + std::to_string(extra_frames + 1) +
+                          " frames came from the hub; the protocol sends one frame per message");
+    }
+    detail::parse_envelope(in.data(), in.size(), envelope);
+    if (envelope.has_error()) {
+      const pb::Error& error = envelope.error();
+      throw WireError(ErrorKind::Remote, std::string("the ") + role_name(envelope.sender()) +
+                                             " side reports " + pb::Error_Code_Name(error.code()) +
+                                             ": " + error.message());
+    }
+    return true;
+  }
+
+  void receive(pb::Envelope& envelope, std::chrono::milliseconds timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      drain_events();
+      if (try_receive(envelope)) return;
+      if (gone) throw_gone();
+      const auto left = detail::remaining(deadline);
+      if (left.count() == 0) {
+        throw WireError(ErrorKind::Timeout,
+                        std::string("no message reached the ") + role_name(role) +
+                            " peer from the hub at " + endpoint + " within " +
+                            std::to_string(timeout.count()) + " ms (" +
+                            (ever_connected ? "connected" : "never connected") +
+                            "): the other side is stuck or slow; raise the step deadline if "
+                            "its steps are legitimately this long");
+      }
+      detail::wait_readable(dealer.get(), monitor.socket(),
+                            std::min(left, std::chrono::milliseconds(options.poll_slice_ms)));
+    }
+  }
+
+  void send(pb::Envelope& envelope, pb::Role to) {
+    drain_events();
+    if (gone) throw_gone();
+    const std::uint64_t next = sequence + 1;
+    detail::stamp(envelope, role, to, next);
+    const std::size_t size = detail::encoded_size(envelope);
+    detail::Message body;
+    buffers.build(body, size,
+                  [&envelope, size](char* out) { detail::encode(envelope, out, size); });
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::milliseconds(options.heartbeat_timeout_ms);
+    while (zmq_msg_send(body.get(), dealer.get(), ZMQ_DONTWAIT) < 0) {
+      if (zmq_errno() != EAGAIN) {
+        detail::throw_zmq(ErrorKind::Io, std::string("the ") + role_name(role) +
+                                             " peer cannot send to " + endpoint);
+      }
+      drain_events();
+      if (gone) throw_gone();
+      const auto left = detail::remaining(deadline);
+      if (left.count() == 0) {
+        throw WireError(ErrorKind::Timeout, std::string("the hub at ") + endpoint +
+                                                " has not taken the " + role_name(role) +
+                                                " peer's messages for " +
+                                                std::to_string(options.heartbeat_timeout_ms) +
+                                                " ms (high-water mark reached): it is stuck; exit");
+      }
+      detail::wait_writable(dealer.get(),
+                            std::min(left, std::chrono::milliseconds(options.poll_slice_ms)));
+    }
+    sequence = next;
+  }
+};
+
+Peer::Peer(const std::string& endpoint, pb::Role role, ChannelOptions options)
+    : impl_(std::make_unique<Impl>(endpoint, role, options)) {}
+
+Peer::~Peer() = default;
+
+pb::Role Peer::role() const {
+  return impl_->role;
+}
+
+void Peer::send(pb::Envelope& envelope, pb::Role to) {
+  impl_->send(envelope, to);
+}
+
+void Peer::receive(pb::Envelope& envelope, std::chrono::milliseconds timeout) {
+  impl_->receive(envelope, timeout);
+}
+
+}  // namespace bedsim::wire
