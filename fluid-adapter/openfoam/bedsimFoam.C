@@ -297,6 +297,7 @@ int runSolver(Foam::argList& args)
                             break;
                         case pb::Control::KIND_OUTPUT:
                             action = actOutput;
+                            path = control.path();
                             break;
                         case pb::Control::KIND_CHECKPOINT:
                             action = actCheckpoint;
@@ -345,10 +346,26 @@ int runSolver(Foam::argList& args)
             }
             else if (action == actOutput)
             {
-                runTime.writeNow();
+                // With a path: the fields of this time into the case (for
+                // ParaView); always: the last step's diagnostics in the Ack
+                // (the series of the run)
+                Pstream::scatter(path);
+                if (!path.empty())
+                {
+                    runTime.writeNow();
+                }
                 if (Pstream::master())
                 {
-                    link->ack("output written at time " + runTime.timeName());
+                    link->ack
+                    (
+                        path.empty()
+                      ? "diagnostics at time " + runTime.timeName()
+                      : "fields written at time " + runTime.timeName(),
+                        [&](google::protobuf::Map<std::string, double>& map)
+                        {
+                            diagnostics.fill(map);
+                        }
+                    );
                 }
                 continue;
             }

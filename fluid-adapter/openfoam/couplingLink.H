@@ -22,6 +22,7 @@ Description
                         DEM -> fluid ParticleToFluid(k),
                         fluid -> DEM FluidToParticle(k)
       4. hub -> fluid   Control (output, checkpoint, stop), answered by Ack
+                        (OUTPUT's Ack carries the last step's diagnostics)
     Any failure on our side is reported with an Error message before exit.
 
     The envelopes are kept and reused (a fresh message per step costs far
@@ -180,9 +181,18 @@ public:
         //- Answer the last message received with an Ack
         void ack(const std::string& what)
         {
+            ack(what, [](google::protobuf::Map<std::string, double>&) {});
+        }
+
+        //- Answer the last message received with an Ack whose diagnostics
+        //  map fill(map) writes (OUTPUT: the series quantities)
+        template<class Fill>
+        void ack(const std::string& what, const Fill& fill)
+        {
             auto& env = control();
             env.mutable_ack()->set_of_sequence(in_.sequence());
             env.mutable_ack()->set_what(what);
+            fill(*env.mutable_ack()->mutable_diagnostics());
             const auto to =
                 in_.sender() == ::bedsim::wire::pb::ROLE_UNSPECIFIED
               ? ::bedsim::wire::pb::ROLE_ORCHESTRATOR

@@ -25,7 +25,8 @@ TEST(FluidBed, SteadyPressureDropIsTheDragLawsAndComparesWithErgun) {
   // Kd = n beta / V_cell = (1 - eps) beta / V_p from the velocity, density and viscosity it
   // received, with beta = 1/2 rho eps^(1-gamma) C_d A |u| (Di Felice, Holzer-Sommerfeld).
   // At steady state the pressure drop must equal H [(1-eps)/V_p beta(u) u + eps rho g] with
-  // u = u_s/eps, within 2 %; it is also compared with Ergun (d_p phi = d).
+  // u = u_s/eps, within 2 %; it is also compared with Ergun (d_p phi = d). An OUTPUT then
+  // writes the fields into the case and returns the diagnostics.
   BEDSIM_REQUIRE_FOAM();
   const CaseSettings settings;
   ScratchDir scratch;
@@ -53,7 +54,13 @@ TEST(FluidBed, SteadyPressureDropIsTheDragLawsAndComparesWithErgun) {
     }
     out = dem.step(input);
   }
-  dem.control(pb::Control::KIND_OUTPUT);
+  // OUTPUT: the fields of this time into the case (ParaView reads the time directory), the
+  // last step's diagnostics in the Ack (the orchestrator's series).
+  const pb::Ack output = dem.control(pb::Control::KIND_OUTPUT, (scratch.path() / "fluid").string());
+  EXPECT_EQ(output.diagnostics().at("dp_inlet_outlet"), diagnostic(out, "dp_inlet_outlet"));
+  for (const char* field : {"U", "p", "T", "eps", "rho", "dragCoefficient"}) {
+    EXPECT_TRUE(fs::exists(foam_case.dir() / "0.15" / field)) << field;
+  }
   dem.control(pb::Control::KIND_STOP);
   EXPECT_EQ(fluid->wait(milliseconds(30000)), std::optional<int>(0)) << fluid->log();
 
