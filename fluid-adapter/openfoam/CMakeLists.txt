@@ -64,7 +64,9 @@ message(STATUS "bedsimFoam: OpenFOAM headers ${BEDSIM_OPENFOAM_SRC}, libraries $
 # included by it, as in OpenFOAM's own solvers.
 add_executable(bedsimFoam bedsimFoam.C)
 set_source_files_properties(bedsimFoam.C PROPERTIES LANGUAGE CXX)
-target_include_directories(bedsimFoam PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# common/: what the fluid backends share (the gas property polynomials)
+target_include_directories(bedsimFoam PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+                                              ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_include_directories(bedsimFoam SYSTEM PRIVATE ${_foam_includes})
 # As wmake/rules (General/general, linux64Gcc/c++, General/Gcc/c++) of the Debian build:
 # OPENFOAM=1912, double precision, 32-bit labels, no template repository.

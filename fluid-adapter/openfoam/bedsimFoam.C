@@ -49,6 +49,7 @@ Usage
 #include "bedsim/wire/channel.hpp"
 #include "bedsim/wire/error.hpp"
 #include "bedsim/wire/message.hpp"
+#include "common/gas_properties.hpp"
 
 #include "fvCFD.H"
 #include "pisoControl.H"

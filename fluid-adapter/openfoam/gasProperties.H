@@ -13,24 +13,21 @@ Description
     Properties of the gas phase (air) at a constant thermodynamic pressure
     (low-Mach model, MODEL.md section 4):
 
-        rho   = p0 M/(R T)                                  ideal gas
-        mu    = sum_i a_i T^i     (Pa s)
-        cp    = sum_i b_i T^i     (J/(kg K))
-        kappa = sum_i c_i T^i     (W/(m K))
-        h     = int_Tref^T cp dT  (J/kg), Tref = 298.15 K
+        rho   = p0 M/(R T)          ideal gas
+        mu, cp, kappa               the polynomials of Xia et al. as MODEL.md
+                                    reads them, from the header all fluid
+                                    backends share (common/gas_properties.hpp)
+        h     = int_Tref^T cp dT    (J/kg), Tref = 298.15 K
 
-    The default coefficients are the polynomials of Xia et al. as MODEL.md
-    reads them; docs/fluid-openfoam.md compares them with air tables.
-    The enthalpy is the exact antiderivative of the cp polynomial, so the
-    energy equation can be solved in conservative form for h and T recovered
-    from h by Newton iterations.
+    docs/fluid-openfoam.md compares the polynomials with air tables. The
+    enthalpy integral is evaluated by 3-point Gauss-Legendre quadrature,
+    exact for the quartic cp polynomial, so the energy equation can be
+    solved in conservative form for h and T recovered from h by Newton
+    iterations.
 
     Dictionary keys (constant/bedsimProperties):
         pressure0          p0 (Pa)
         molarMass          M (kg/mol)
-        muCoeffs           (a0 a1 ...)   optional, ascending powers of T
-        cpCoeffs           (b0 b1 ...)   optional
-        kappaCoeffs        (c0 c1 ...)   optional
         temperatureBounds  (Tmin Tmax)   optional, K; default (200 1500)
 
 SourceFiles
@@ -61,7 +58,7 @@ public:
     // Public constants
 
         //- Molar gas constant R [J/(mol K)] (CODATA 2018, exact)
-        static constexpr scalar R = 8.314462618;
+        static constexpr scalar R = ::bedsim::fluid::kGasConstant;
 
         //- Reference temperature of the enthalpy, h(Tref) = 0 [K]
         static constexpr scalar Tref = 298.15;
@@ -77,18 +74,6 @@ private:
         //- Molar mass M [kg/mol]
         scalar M_;
 
-        //- Dynamic viscosity polynomial, ascending powers of T [Pa s]
-        scalarList muCoeffs_;
-
-        //- Specific heat polynomial, ascending powers of T [J/(kg K)]
-        scalarList cpCoeffs_;
-
-        //- Thermal conductivity polynomial, ascending powers of T [W/(m K)]
-        scalarList kappaCoeffs_;
-
-        //- Antiderivative of cp at Tref, so that h(Tref) = 0 [J/kg]
-        scalar hOffset_;
-
         //- Temperatures outside [Tmin, Tmax] are a numerical failure [K]
         scalar Tmin_;
         scalar Tmax_;
@@ -96,47 +81,19 @@ private:
 
     // Private Member Functions
 
-        //- Horner evaluation of sum_i c_i T^i
-        static inline scalar polynomial(const scalarList& c, const scalar T)
+        //- int_Tref^T cp dT by 3-point Gauss-Legendre quadrature: exact for
+        //  a polynomial cp of degree <= 5 (ours is quartic)
+        static inline scalar cpIntegral(const scalar T)
         {
-            scalar value = 0;
-            for (label i = c.size() - 1; i >= 0; --i)
-            {
-                value = value*T + c[i];
-            }
-            return value;
-        }
-
-        //- Antiderivative sum_i c_i T^(i+1)/(i+1) (zero at T = 0)
-        static inline scalar antiderivative(const scalarList& c, const scalar T)
-        {
-            scalar value = 0;
-            for (label i = c.size() - 1; i >= 0; --i)
-            {
-                value = value*T + c[i]/scalar(i + 1);
-            }
-            return value*T;
-        }
-
-        //- Read a coefficient list, or take the default
-        static scalarList readCoeffs
-        (
-            const dictionary& dict,
-            const word& key,
-            std::initializer_list<scalar> defaults
-        )
-        {
-            scalarList c(defaults);
-            dict.readIfPresent(key, c);
-            if (c.empty())
-            {
-                FatalIOErrorInFunction(dict)
-                    << "Entry '" << key << "' is an empty list; expected the"
-                    << " polynomial coefficients in ascending powers of T"
-                    << " (or remove the entry to use the MODEL.md defaults)"
-                    << exit(FatalIOError);
-            }
-            return c;
+            static constexpr scalar x = 0.77459666924148337704;  // sqrt(3/5)
+            const scalar half = 0.5*(T - Tref);
+            const scalar mid = 0.5*(T + Tref);
+            return half*
+            (
+                (5.0/9.0)*::bedsim::fluid::air_heat_capacity(mid - half*x)
+              + (8.0/9.0)*::bedsim::fluid::air_heat_capacity(mid)
+              + (5.0/9.0)*::bedsim::fluid::air_heat_capacity(mid + half*x)
+            );
         }
 
 
@@ -149,25 +106,6 @@ public:
         :
             p0_(dict.get<scalar>("pressure0")),
             M_(dict.get<scalar>("molarMass")),
-            // MODEL.md section 4 (Xia et al.), T in K, SI units
-            muCoeffs_
-            (
-                readCoeffs(dict, "muCoeffs", {7.21e-7, 6.42e-8, -3.65e-11, 1.61e-14})
-            ),
-            cpCoeffs_
-            (
-                readCoeffs
-                (
-                    dict,
-                    "cpCoeffs",
-                    {1002.47, 0.0483, 4.49e-4, -3.18e-7, 6.53e-11}
-                )
-            ),
-            kappaCoeffs_
-            (
-                readCoeffs(dict, "kappaCoeffs", {0.0013, 9.04e-5, -1.08e-8, 9.77e-12})
-            ),
-            hOffset_(antiderivative(cpCoeffs_, Tref)),
             Tmin_(200),
             Tmax_(1500)
         {
@@ -205,31 +143,31 @@ public:
         //- Density rho(T) = p0 M/(R T) [kg/m^3]; [in] T [K]
         inline scalar rho(const scalar T) const
         {
-            return p0_*M_/(R*T);
+            return ::bedsim::fluid::ideal_gas_density(p0_, T, M_);
         }
 
         //- Dynamic viscosity mu(T) [Pa s]; [in] T [K]
         inline scalar mu(const scalar T) const
         {
-            return polynomial(muCoeffs_, T);
+            return ::bedsim::fluid::air_viscosity(T);
         }
 
         //- Specific heat at constant pressure cp(T) [J/(kg K)]; [in] T [K]
         inline scalar cp(const scalar T) const
         {
-            return polynomial(cpCoeffs_, T);
+            return ::bedsim::fluid::air_heat_capacity(T);
         }
 
         //- Thermal conductivity kappa(T) [W/(m K)]; [in] T [K]
         inline scalar kappa(const scalar T) const
         {
-            return polynomial(kappaCoeffs_, T);
+            return ::bedsim::fluid::air_conductivity(T);
         }
 
         //- Sensible enthalpy h(T) = int_Tref^T cp dT [J/kg]; [in] T [K]
         inline scalar h(const scalar T) const
         {
-            return antiderivative(cpCoeffs_, T) - hOffset_;
+            return cpIntegral(T);
         }
 
         //- Temperature whose enthalpy is h [K], by Newton iterations on
