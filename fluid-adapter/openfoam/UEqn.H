@@ -4,10 +4,9 @@
 //   F_s = -Kd U + KdU + Fexp,   tau = mu (grad U + grad U^T - 2/3 div U I)
 //
 // The drag coefficient Kd is implicit (fvm::Sp), the rest explicit, as the
-// semi-implicit exchange of proto/coupling.proto intends. Gravity and the
-// pressure gradient enter as face fluxes (pEqn.H) so that a hydrostatic
-// balance is kept exactly at faces, as in OpenFOAM's buoyant and DPM
-// solvers.
+// semi-implicit exchange of proto/coupling.proto intends. Gravity enters
+// the pressure equation as a face flux (pEqn.H), as in OpenFOAM's buoyant
+// and DPM solvers, so that a hydrostatic balance is kept exactly at faces.
 
 const volScalarField epsMu("epsMu", eps*mu);
 const surfaceScalarField epsRhof("epsRhof", fvc::interpolate(epsRho));
@@ -25,18 +24,17 @@ fvVectorMatrix UEqn
 
 UEqn.relax();
 
+// eps rho g per cell, from the face values the pressure equation uses
+const volVectorField gravityForce
+(
+    "gravityForce",
+    fvc::reconstruct(epsRhof*(g & mesh.Sf()))
+);
+
 if (piso.momentumPredictor())
 {
     diagnostics.residualU = cmptMax
     (
-        solve
-        (
-            UEqn
-         ==
-            fvc::reconstruct
-            (
-                (epsRhof*(g & mesh.Sf()) - fvc::snGrad(p)*mesh.magSf())
-            )
-        ).initialResidual()
+        solve(UEqn == gravityForce - fvc::grad(p)).initialResidual()
     );
 }

@@ -43,6 +43,7 @@ Usage
 #include <cstdint>
 #include <cstdlib>
 #include <limits>
+#include <malloc.h>
 #include <string>
 #include <unistd.h>
 
@@ -653,6 +654,13 @@ int main(int argc, char *argv[])
 
     // OpenFOAM finds etc/controlDict and etc/cellModels through it
     ::setenv("WM_PROJECT_DIR", BEDSIM_OPENFOAM_PROJECT_DIR, 0);
+
+    // Every step allocates and frees field temporaries of a few 100 kB: keep
+    // them on the heap instead of glibc's default of mapping and unmapping
+    // each one (page faults on every step; DESIGN.md notes the same cliff for
+    // large messages)
+    ::mallopt(M_MMAP_THRESHOLD, 256*1024*1024);
+    ::mallopt(M_TRIM_THRESHOLD, 512*1024*1024);
 
     FatalError.throwExceptions();
     FatalIOError.throwExceptions();

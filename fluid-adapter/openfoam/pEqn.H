@@ -58,7 +58,13 @@ while (piso.correctNonOrthogonal())
     if (piso.finalNonOrthogonalIter())
     {
         phi = phiHbyA + pEqn.flux();
-        U = HbyA + rAU*fvc::reconstruct((phig + pEqn.flux())/rhorAUf);
+        // The cell velocity with the cell pressure gradient, as pimpleFoam
+        // does: reconstructing it from the pressure fluxes instead (the
+        // buoyant solvers' form) fed back into HbyA and grew a lateral
+        // velocity by x100 per step at the core corners of the fluidized
+        // bed's O-grid. Gravity, a known force, is reconstructed from the
+        // face values the flux used, so a hydrostatic state stays at rest.
+        U = HbyA + rAU*(gravityForce - fvc::grad(p));
         U.correctBoundaryConditions();
     }
 }

@@ -1,6 +1,7 @@
 // bedsimFoam on an empty column (voidage 1, no exchange with particles): plug flow, mass
 // conservation, the pressure drop of gravity and wall friction only, and gas properties that
 // follow MODEL.md section 4.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -119,6 +120,73 @@ TEST(FluidColumn, ReportedGasPropertiesFollowModelPolynomials) {
     EXPECT_NEAR(run.last.heat_capacity(c), ReferenceAir::cp(T), 1e-12 * ReferenceAir::cp(T));
   }
   EXPECT_TRUE(some_cell_warmed);
+}
+
+TEST(FluidColumn, CylinderOGridKeepsPlugFlowAxialAndMapsItsLattice) {
+  // Scenario: the fluidized bed's O-grid (80 mm cylinder; shortened here to 150 mm, 15
+  // layers) with slip walls carries an isothermal plug flow at 1.2 m/s for 30 steps of
+  // 0.2 ms. Plug flow is the exact solution, so lateral speeds must stay below 1e-6 of the
+  // inlet's (the skewed cells at the core corners of an O-grid are where a velocity
+  // reconstruction that is not robust goes unstable), and mass is conserved. The cell-lookup lattice must cover the cylinder: the share of voxels
+  // inside equals the mesh volume over the bounding-box volume (within the boundary
+  // voxels' 3 %), and every voxel names a cell whose centre lies within a cell size.
+  BEDSIM_REQUIRE_FOAM();
+  CaseSettings settings;
+  settings.inlet_velocity = 1.2;
+  settings.inlet_temperature = 423.15;
+  settings.initial_temperature = 423.15;
+  ScratchDir scratch;
+  FoamCase foam_case(scratch.path(), "fluidized-bed", settings);
+  const fs::path block_mesh_dict = foam_case.dir() / "system" / "blockMeshDict";
+  replace_in_file(block_mesh_dict, "H   1500;", "H   150;");
+  replace_in_file(block_mesh_dict, " 150) simpleGrading", " 15) simpleGrading");
+  // Slip walls: uniform axial flow is then the exact solution, even on skewed cells.
+  replace_in_file(foam_case.dir() / "0" / "U", "type            noSlip;", "type            slip;");
+  foam_case.block_mesh();
+  DemDummy dem(scratch.path());
+  auto fluid = start_bedsim_foam(foam_case, dem);
+  const pb::MeshDescription mesh = dem.handshake();
+
+  pb::FluidToParticle out;
+  for (int k = 0; k <= 30; ++k) out = dem.step(uniform_input(dem.cells(), k, k * 2e-4, 1.0));
+  dem.control(pb::Control::KIND_STOP);
+  EXPECT_EQ(fluid->wait(milliseconds(30000)), std::optional<int>(0)) << fluid->log();
+
+  double lateral = 0.0;
+  for (int c = 0; c < static_cast<int>(mesh.cell_count()); ++c) {
+    lateral = std::max(lateral, std::hypot(out.velocity(3 * c), out.velocity(3 * c + 1)));
+  }
+  std::printf("O-grid plug flow: largest lateral speed %.3g m/s\n", lateral);
+  EXPECT_LT(lateral, 1e-6 * settings.inlet_velocity);
+  const double m_in = diagnostic(out, "mass_flow_in");
+  EXPECT_NEAR(diagnostic(out, "mass_flow_out"), m_in, 1e-8 * m_in);
+
+  double volume = 0.0, largest = 0.0;
+  for (int c = 0; c < mesh.volumes_size(); ++c) {
+    volume += mesh.volumes(c);
+    largest = std::max(largest, mesh.volumes(c));
+  }
+  const pb::Lattice& lattice = mesh.lattice();
+  const int nx = static_cast<int>(lattice.dimensions(0));
+  const int ny = static_cast<int>(lattice.dimensions(1));
+  double box = 1.0;
+  for (int d = 0; d < 3; ++d) box *= mesh.bounds_max(d) - mesh.bounds_min(d);
+  int inside = 0;
+  const double reach = 2.0 * std::cbrt(largest);
+  for (int v = 0; v < lattice.cell_size(); ++v) {
+    const int c = lattice.cell(v);
+    if (c < 0) continue;
+    ++inside;
+    const int i = v % nx, j = (v / nx) % ny, k = v / (nx * ny);
+    const double x = lattice.origin(0) + (i + 0.5) * lattice.spacing(0);
+    const double y = lattice.origin(1) + (j + 0.5) * lattice.spacing(1);
+    const double z = lattice.origin(2) + (k + 0.5) * lattice.spacing(2);
+    ASSERT_LT(std::hypot(x - mesh.centres(3 * c), y - mesh.centres(3 * c + 1),
+                         z - mesh.centres(3 * c + 2)),
+              reach)
+        << "voxel " << v << " names cell " << c;
+  }
+  EXPECT_NEAR(static_cast<double>(inside) / lattice.cell_size(), volume / box, 0.03 * volume / box);
 }
 
 }  // namespace

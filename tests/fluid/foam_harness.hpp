@@ -1,6 +1,8 @@
 // Test harness for bedsimFoam: a scratch copy of an OpenFOAM case, the OpenFOAM tools that
 // prepare it (blockMesh, decomposePar), bedsimFoam as a child process, and a "solver dummy"
 // that binds the hub's socket and plays the DEM over the real wire (sender = ROLE_DEM).
+// Used by tests/fluid and bench/foam_step. (tests/support/process_runner.hpp runs a program
+// to completion; bedsimFoam must run while the test talks to it, hence Child.)
 #pragma once
 
 #include <chrono>
@@ -20,8 +22,6 @@
 #include <thread>
 #include <unistd.h>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "bedsim/proto/schema_hash.hpp"
 #include "bedsim/wire/channel.hpp"
@@ -46,6 +46,8 @@ inline bool have_bedsim_foam() {
   return ::access(bedsim_foam_program().c_str(), X_OK) == 0;
 }
 
+// In GoogleTest tests (gtest.h included first): skip, with the reason, when there is no solver.
+#if defined(GTEST_SKIP)
 #define BEDSIM_REQUIRE_FOAM()                                                              \
   do {                                                                                     \
     if (!::bedsim::test::have_bedsim_foam()) {                                             \
@@ -53,6 +55,7 @@ inline bool have_bedsim_foam() {
                    << " missing): run scripts/setup-openfoam-headers and reconfigure";     \
     }                                                                                      \
   } while (0)
+#endif
 
 /// A scratch directory, removed at the end unless BEDSIM_KEEP_TEST_DIRS is set.
 class ScratchDir {
