@@ -127,6 +127,19 @@ std::chrono::milliseconds toMs(const Foam::scalar seconds)
     return std::chrono::milliseconds(static_cast<long long>(seconds*1000));
 }
 
+//- OpenFOAM's static initialisers (in libOpenFOAM, before main) read
+//  etc/controlDict under WM_PROJECT_DIR; without it every OpenFOAM program
+//  stops there. A .preinit_array entry of the executable runs before the
+//  shared libraries' initialisers: it supplies the Debian location when the
+//  environment has none (an environment value wins).
+void setProjectDir(int, char**, char**)
+{
+    ::setenv("WM_PROJECT_DIR", BEDSIM_OPENFOAM_PROJECT_DIR, 0);
+}
+
+__attribute__((section(".preinit_array"), used))
+void (*const preinitProjectDir)(int, char**, char**) = &setProjectDir;
+
 //- The solver proper; returns the exit status. Every error is caught here,
 //  reported to the hub when it can be, and turned into a non-zero status.
 int runSolver(Foam::argList& args)
@@ -651,9 +664,6 @@ int main(int argc, char *argv[])
         "PATH",
         "Resume from the checkpoint written into PATH by CHECKPOINT"
     );
-
-    // OpenFOAM finds etc/controlDict and etc/cellModels through it
-    ::setenv("WM_PROJECT_DIR", BEDSIM_OPENFOAM_PROJECT_DIR, 0);
 
     // Every step allocates and frees field temporaries of a few 100 kB: keep
     // them on the heap instead of glibc's default of mapping and unmapping

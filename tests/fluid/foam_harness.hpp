@@ -177,6 +177,8 @@ class Child {
   }
 
   std::string log() const { return read_file(log_); }
+  /// Process id (also the process group of everything it started).
+  pid_t pid() const { return pid_; }
 
  private:
   fs::path log_;
