@@ -6,8 +6,9 @@
 // (a packed bed, eps = 0.45, with drag and heat exchange of the size the fixed bed has), so
 // what is timed is the gas step plus the exchange. The solver is started once per
 // configuration and kept across repetitions; the counters give the median wall time of the
-// single steps of a repetition and the solver's CPU time per step (all its processes: on a
-// machine shared with other work the wall time measures the sharing too). Run:
+// single steps of a repetition and the solver's CPU time per step (all its processes; on 2
+// ranks it includes MPI's busy waiting; on a machine shared with other work the wall time
+// measures the sharing too). Run:
 //   build/bin/foam_step --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <algorithm>
 #include <chrono>
@@ -70,10 +71,12 @@ struct Session {
   double dt = 0.0;
 };
 
-// CPU time (user + system) of every process in a process group, s: bedsimFoam, or mpirun and
-// its ranks. Robust against a machine shared with other work, unlike wall time.
-double group_cpu_seconds(pid_t group) {
-  double ticks = 0.0;
+// CPU time (user + system) of a process and all its descendants, s: bedsimFoam, or mpirun
+// with its daemon and ranks (which run in process groups of their own). Robust against a
+// machine shared with other work, unlike wall time.
+double tree_cpu_seconds(pid_t root) {
+  std::map<long, long> parent;
+  std::map<long, double> ticks;
   for (const auto& entry : fs::directory_iterator("/proc")) {
     const std::string name = entry.path().filename().string();
     if (name.find_first_not_of("0123456789") != std::string::npos) continue;
@@ -83,17 +86,26 @@ double group_cpu_seconds(pid_t group) {
     const std::size_t close = text.rfind(')');
     if (close == std::string::npos) continue;
     std::istringstream fields(text.substr(close + 2));
-    std::string state;
-    long ppid = 0, pgrp = 0;
-    fields >> state >> ppid >> pgrp;
-    if (pgrp != group) continue;
-    std::string skip;
-    for (int i = 0; i < 8; ++i) fields >> skip;  // session .. cmajflt
+    std::string state, skip;
+    long ppid = 0;
+    fields >> state >> ppid;
+    for (int i = 0; i < 9; ++i) fields >> skip;  // pgrp .. cmajflt
     double utime = 0.0, stime = 0.0;
     fields >> utime >> stime;
-    ticks += utime + stime;
+    const long pid = std::stol(name);
+    parent[pid] = ppid;
+    ticks[pid] = utime + stime;
   }
-  return ticks / static_cast<double>(::sysconf(_SC_CLK_TCK));
+  double sum = 0.0;
+  for (const auto& [pid, t] : ticks) {
+    for (long p = pid; p > 1; p = parent.count(p) ? parent[p] : 0) {
+      if (p == root) {
+        sum += t;
+        break;
+      }
+    }
+  }
+  return sum / static_cast<double>(::sysconf(_SC_CLK_TCK));
 }
 
 std::map<std::string, std::unique_ptr<Session>>& sessions() {
@@ -107,7 +119,7 @@ void foam_step(benchmark::State& state, const Config& config) {
   if (!session) session = std::make_unique<Session>(config);
   std::vector<double> samples;
   samples.reserve(1024);
-  const double cpu_before = group_cpu_seconds(session->fluid->pid());
+  const double cpu_before = tree_cpu_seconds(session->fluid->pid());
   for (auto _ : state) {
     ++session->step;
     session->input.set_step(session->step);
@@ -119,7 +131,7 @@ void foam_step(benchmark::State& state, const Config& config) {
   }
   std::nth_element(samples.begin(), samples.begin() + samples.size() / 2, samples.end());
   state.counters["step_median_ms"] = 1e3 * samples[samples.size() / 2];
-  state.counters["solver_cpu_ms"] = 1e3 * (group_cpu_seconds(session->fluid->pid()) - cpu_before) /
+  state.counters["solver_cpu_ms"] = 1e3 * (tree_cpu_seconds(session->fluid->pid()) - cpu_before) /
                                     static_cast<double>(samples.size());
   state.counters["cells"] = static_cast<double>(session->dem.cells());
 }

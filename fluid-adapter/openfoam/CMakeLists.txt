@@ -12,9 +12,6 @@ endif()
 set(BEDSIM_OPENFOAM_SRC "/var/cache/bedsim/openfoam-v1912/src"
     CACHE PATH "OpenFOAM v1912 src/ tree with lnInclude directories (from scripts/setup-openfoam-headers)")
 set(BEDSIM_OPENFOAM_LIBDIR "/usr/lib" CACHE PATH "Directory of libOpenFOAM.so, libfiniteVolume.so, ...")
-# bedsimFoam sets WM_PROJECT_DIR to this when the environment does not (OpenFOAM needs it to
-# find etc/controlDict and etc/cellModels).
-set(BEDSIM_OPENFOAM_PROJECT_DIR "/usr/share/openfoam" CACHE PATH "WM_PROJECT_DIR at run time")
 
 set(_foam_missing "")
 set(_foam_includes "")
@@ -71,8 +68,7 @@ target_include_directories(bedsimFoam SYSTEM PRIVATE ${_foam_includes})
 # As wmake/rules (General/general, linux64Gcc/c++, General/Gcc/c++) of the Debian build:
 # OPENFOAM=1912, double precision, 32-bit labels, no template repository.
 target_compile_definitions(bedsimFoam PRIVATE OPENFOAM=1912 WM_DP WM_LABEL_SIZE=32 NoRepository
-                                              linux64
-                                              BEDSIM_OPENFOAM_PROJECT_DIR="${BEDSIM_OPENFOAM_PROJECT_DIR}")
+                                              linux64)
 target_compile_options(bedsimFoam PRIVATE -m64 -pthread -ftemplate-depth-100)
 # wmake links with --add-needed --no-as-needed so that libraries which only register
 # run-time selectable types (schemes, boundary conditions) stay loaded.

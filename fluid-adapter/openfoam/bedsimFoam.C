@@ -35,6 +35,10 @@ Usage
     bedsimFoam -case DIR -endpoint ENDPOINT -caseHash HASH
                [-heartbeatMs N] [-resumeFrom PATH] [-parallel]
 
+    Like every OpenFOAM program it needs WM_PROJECT_DIR (Debian:
+    /usr/share/openfoam) in its environment: OpenFOAM's static initialisers
+    read etc/controlDict before main runs.
+
 \*---------------------------------------------------------------------------*/
 
 // The wire first: the OpenFOAM headers define macros (Log, ...) that must
@@ -126,19 +130,6 @@ std::chrono::milliseconds toMs(const Foam::scalar seconds)
 {
     return std::chrono::milliseconds(static_cast<long long>(seconds*1000));
 }
-
-//- OpenFOAM's static initialisers (in libOpenFOAM, before main) read
-//  etc/controlDict under WM_PROJECT_DIR; without it every OpenFOAM program
-//  stops there. A .preinit_array entry of the executable runs before the
-//  shared libraries' initialisers: it supplies the Debian location when the
-//  environment has none (an environment value wins).
-void setProjectDir(int, char**, char**)
-{
-    ::setenv("WM_PROJECT_DIR", BEDSIM_OPENFOAM_PROJECT_DIR, 0);
-}
-
-__attribute__((section(".preinit_array"), used))
-void (*const preinitProjectDir)(int, char**, char**) = &setProjectDir;
 
 //- The solver proper; returns the exit status. Every error is caught here,
 //  reported to the hub when it can be, and turned into a non-zero status.

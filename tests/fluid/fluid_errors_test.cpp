@@ -141,7 +141,7 @@ TEST(FluidErrors, VanishedHubEndsTheRun) {
   std::unique_ptr<Child> fluid;
   {
     DemDummy dem(scratch.path());
-    fluid = start_bedsim_foam(foam_case, dem);
+    fluid = start_bedsim_foam(foam_case, dem, 1, {}, 200);
     dem.handshake();
     dem.step(uniform_input(dem.cells(), 0, 0.0, 1.0));
   }

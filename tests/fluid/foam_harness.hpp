@@ -115,6 +115,9 @@ inline std::vector<std::string> child_environment() {
   // Containers often forbid the cross-memory attach of Open MPI's shared-memory transport.
   env.emplace_back("OMPI_MCA_btl_vader_single_copy_mechanism=none");
   env.emplace_back("OMPI_MCA_rmaps_base_oversubscribe=1");
+  // Ranks waiting for the master yield the core instead of spinning on it: this machine has
+  // two cores, shared with the test (the hub) and whatever else runs.
+  env.emplace_back("OMPI_MCA_mpi_yield_when_idle=1");
   return env;
 }
 
@@ -356,16 +359,20 @@ class DemDummy {
 };
 
 /// Starts bedsimFoam (serial, or under mpirun with `ranks` > 1) on a case.
+/// [in] heartbeat_ms: bedsimFoam's heartbeat interval; it counts the hub as gone after five
+/// missed (a loaded 2-core machine can starve the hub's I/O thread for a second).
 inline std::unique_ptr<Child> start_bedsim_foam(const FoamCase& foam_case, const DemDummy& dem,
                                                 int ranks = 1,
-                                                const std::vector<std::string>& extra = {}) {
+                                                const std::vector<std::string>& extra = {},
+                                                int heartbeat_ms = 1000) {
   std::vector<std::string> argv;
   if (ranks > 1) {
     argv = {"mpirun", "--allow-run-as-root", "--oversubscribe", "-np", std::to_string(ranks)};
   }
   argv.push_back(bedsim_foam_program());
   argv.insert(argv.end(), {"-case", foam_case.dir().string(), "-endpoint", dem.endpoint(),
-                           "-caseHash", dem.case_hash(), "-heartbeatMs", "200"});
+                           "-caseHash", dem.case_hash(), "-heartbeatMs",
+                           std::to_string(heartbeat_ms)});
   if (ranks > 1) argv.push_back("-parallel");
   argv.insert(argv.end(), extra.begin(), extra.end());
   return std::make_unique<Child>(argv, foam_case.dir() / ("log.bedsimFoam." + std::to_string(ranks)));
