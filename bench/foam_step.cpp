@@ -13,11 +13,11 @@
 #include <algorithm>
 #include <chrono>
 #include <fstream>
-#include <sstream>
-#include <unistd.h>
 #include <map>
 #include <memory>
+#include <sstream>
 #include <string>
+#include <unistd.h>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -126,7 +126,8 @@ void foam_step(benchmark::State& state, const Config& config) {
     session->input.set_time(static_cast<double>(session->step) * session->dt);
     const auto start = std::chrono::steady_clock::now();
     const pb::FluidToParticle out = session->dem.step(session->input);
-    samples.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    samples.push_back(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     benchmark::DoNotOptimize(out);
   }
   std::nth_element(samples.begin(), samples.begin() + samples.size() / 2, samples.end());
@@ -154,10 +155,10 @@ CaseSettings fluidized_bed() {
 
 const bool registered = [] {
   if (!have_bedsim_foam()) return false;
-  for (const Config& c : {Config{"fixed-bed", 1, 1e-4, fixed_bed()},
-                          Config{"fixed-bed", 2, 1e-4, fixed_bed()},
-                          Config{"fluidized-bed", 1, 2e-4, fluidized_bed()},
-                          Config{"fluidized-bed", 2, 2e-4, fluidized_bed()}}) {
+  for (const Config& c :
+       {Config{"fixed-bed", 1, 1e-4, fixed_bed()}, Config{"fixed-bed", 2, 1e-4, fixed_bed()},
+        Config{"fluidized-bed", 1, 2e-4, fluidized_bed()},
+        Config{"fluidized-bed", 2, 2e-4, fluidized_bed()}}) {
     const std::string name = "foam_step/" + c.case_name + "/ranks:" + std::to_string(c.ranks);
     benchmark::RegisterBenchmark(name.c_str(), [c](benchmark::State& s) { foam_step(s, c); })
         ->Unit(benchmark::kMillisecond)

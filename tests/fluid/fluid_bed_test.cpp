@@ -46,10 +46,10 @@ TEST(FluidBed, SteadyPressureDropIsTheDragLawsAndComparesWithErgun) {
   for (int k = 1; k <= steps; ++k) {
     pb::ParticleToFluid input = uniform_input(dem.cells(), k, k * dt, kVoidage);
     for (int c = 0; c < n; ++c) {
-      const double speed = std::hypot(out.velocity(3 * c), out.velocity(3 * c + 1),
-                                      out.velocity(3 * c + 2));
-      const double beta = particle_beta(out.density(c), out.viscosity(c), kVoidage, speed,
-                                        kDiameter, 1.0, 1.0, A);
+      const double speed =
+          std::hypot(out.velocity(3 * c), out.velocity(3 * c + 1), out.velocity(3 * c + 2));
+      const double beta =
+          particle_beta(out.density(c), out.viscosity(c), kVoidage, speed, kDiameter, 1.0, 1.0, A);
       input.set_drag_coefficient(c, (1.0 - kVoidage) * beta / V_p);
     }
     out = dem.step(input);

@@ -30,8 +30,8 @@ pb::ParticleToFluid bed_input(const pb::MeshDescription& mesh, const pb::FluidTo
     const double eps = 0.45 + 0.05 * std::sin(100.0 * z + 200.0 * t);
     input.set_voidage(c, eps);
     if (k == 0) continue;
-    const double speed = std::hypot(last.velocity(3 * c), last.velocity(3 * c + 1),
-                                    last.velocity(3 * c + 2));
+    const double speed =
+        std::hypot(last.velocity(3 * c), last.velocity(3 * c + 1), last.velocity(3 * c + 2));
     const double beta =
         particle_beta(last.density(c), last.viscosity(c), eps, speed, kDiameter, 1.0, 1.0, A);
     input.set_drag_coefficient(c, (1.0 - eps) * beta / V_p);
@@ -42,14 +42,17 @@ pb::ParticleToFluid bed_input(const pb::MeshDescription& mesh, const pb::FluidTo
 }
 
 // Two answers are the same bit for bit (every array, every diagnostic).
-::testing::AssertionResult bit_identical(const pb::FluidToParticle& a, const pb::FluidToParticle& b) {
+::testing::AssertionResult bit_identical(const pb::FluidToParticle& a,
+                                         const pb::FluidToParticle& b) {
   const auto same = [](const google::protobuf::RepeatedField<double>& x,
                        const google::protobuf::RepeatedField<double>& y) {
     return x.size() == y.size() &&
-           std::memcmp(x.data(), y.data(), sizeof(double) * static_cast<std::size_t>(x.size())) == 0;
+           std::memcmp(x.data(), y.data(), sizeof(double) * static_cast<std::size_t>(x.size())) ==
+               0;
   };
   if (!same(a.velocity(), b.velocity())) return ::testing::AssertionFailure() << "velocity";
-  if (!same(a.temperature(), b.temperature())) return ::testing::AssertionFailure() << "temperature";
+  if (!same(a.temperature(), b.temperature()))
+    return ::testing::AssertionFailure() << "temperature";
   if (!same(a.density(), b.density())) return ::testing::AssertionFailure() << "density";
   if (!same(a.pressure_gradient(), b.pressure_gradient())) {
     return ::testing::AssertionFailure() << "pressure_gradient";
@@ -65,7 +68,8 @@ pb::ParticleToFluid bed_input(const pb::MeshDescription& mesh, const pb::FluidTo
 
 // Runs steps 0..last uninterrupted, then 0..checkpoint + CHECKPOINT + STOP, then resumes
 // and runs checkpoint+1..last; every answer after the resume must be bit-identical.
-void expect_bit_identical_resume(int ranks, std::uint64_t last_step, std::uint64_t checkpoint_step) {
+void expect_bit_identical_resume(int ranks, std::uint64_t last_step,
+                                 std::uint64_t checkpoint_step) {
   ScratchDir scratch;
   const auto prepare = [ranks](const FoamCase& foam_case) {
     foam_case.block_mesh();

@@ -27,7 +27,8 @@ ColumnRun run_empty_column(const CaseSettings& settings, bool slip_walls, int st
   ScratchDir scratch;
   FoamCase foam_case(scratch.path(), "demo", settings);
   if (slip_walls) {
-    replace_in_file(foam_case.dir() / "0" / "U", "type            noSlip;", "type            slip;");
+    replace_in_file(foam_case.dir() / "0" / "U", "type            noSlip;",
+                    "type            slip;");
   }
   foam_case.block_mesh();
   DemDummy dem(scratch.path());
@@ -94,8 +95,8 @@ TEST(FluidColumn, NoSlipWallFrictionLiesBetweenDevelopedAndDevelopingDuctFlow) {
   const double developing = developed + 1.43 * q_dyn;
   const double friction =
       diagnostic(run.last, "dp_inlet_outlet") - rho * -settings.gravity_z * kHeight;
-  std::printf("no-slip column: Re = %.0f, wall friction %.4f Pa (developed %.4f, bound %.4f)\n",
-              Re, friction, developed, developing);
+  std::printf("no-slip column: Re = %.0f, wall friction %.4f Pa (developed %.4f, bound %.4f)\n", Re,
+              friction, developed, developing);
   EXPECT_GT(friction, developed);
   EXPECT_LT(friction, developing);
 }
@@ -127,9 +128,10 @@ TEST(FluidColumn, CylinderOGridKeepsPlugFlowAxialAndMapsItsLattice) {
   // layers) with slip walls carries an isothermal plug flow at 1.2 m/s for 30 steps of
   // 0.2 ms. Plug flow is the exact solution, so lateral speeds must stay below 1e-6 of the
   // inlet's (the skewed cells at the core corners of an O-grid are where a velocity
-  // reconstruction that is not robust goes unstable), and mass is conserved. The cell-lookup lattice must cover the cylinder: the share of voxels
-  // inside equals the mesh volume over the bounding-box volume (within the boundary
-  // voxels' 3 %), and every voxel names a cell whose centre lies within a cell size.
+  // reconstruction that is not robust goes unstable), and mass is conserved. The cell-lookup
+  // lattice must cover the cylinder: the share of voxels inside equals the mesh volume over the
+  // bounding-box volume (within the boundary voxels' 3 %), and every voxel names a cell whose
+  // centre lies within a cell size.
   BEDSIM_REQUIRE_FOAM();
   CaseSettings settings;
   settings.inlet_velocity = 1.2;

@@ -15,8 +15,8 @@ namespace {
 constexpr double kHeight = 0.060;  // m, demo box 20 x 20 x 60 mm
 constexpr double kArea = 0.020 * 0.020;
 constexpr double kVoidage = 0.4;
-constexpr double kDiameter = 0.003;       // m, spheres
-constexpr double kParticleT = 298.15;     // K, held fixed by the DEM side
+constexpr double kDiameter = 0.003;         // m, spheres
+constexpr double kParticleT = 298.15;       // K, held fixed by the DEM side
 constexpr double kHeatCoefficient = 3.2e4;  // W/(m^3 K), sum(hA)/V of the bed
 
 // Outlet temperature of plug flow through the bed, dT/dz = -hA_v (T - T_p) / (G cp(T)),
@@ -63,10 +63,10 @@ TEST(FluidEnergy, EnthalpyFlowDifferenceIsTheHeatGivenToTheParticles) {
   for (int k = 1; k <= steps; ++k) {
     pb::ParticleToFluid input = uniform_input(dem.cells(), k, k * dt, kVoidage);
     for (int c = 0; c < n; ++c) {
-      const double speed = std::hypot(out.velocity(3 * c), out.velocity(3 * c + 1),
-                                      out.velocity(3 * c + 2));
-      const double beta = particle_beta(out.density(c), out.viscosity(c), kVoidage, speed,
-                                        kDiameter, 1.0, 1.0, A);
+      const double speed =
+          std::hypot(out.velocity(3 * c), out.velocity(3 * c + 1), out.velocity(3 * c + 2));
+      const double beta =
+          particle_beta(out.density(c), out.viscosity(c), kVoidage, speed, kDiameter, 1.0, 1.0, A);
       input.set_drag_coefficient(c, (1.0 - kVoidage) * beta / V_p);
       input.set_heat_coefficient(c, kHeatCoefficient);
       input.set_heat_coefficient_temperature(c, kHeatCoefficient * kParticleT);
@@ -92,8 +92,8 @@ TEST(FluidEnergy, EnthalpyFlowDifferenceIsTheHeatGivenToTheParticles) {
   std::printf(
       "energy: H_in - H_out = %.5f W, conduction in %.5f W, given to particles %.5f W "
       "(%+.4f %%); T_out %.3f K, plug flow %.3f K\n",
-      H_in - H_out, Q_conduction, q_given,
-      100.0 * ((H_in - H_out + Q_conduction) / q_given - 1.0), T_out, T_plug);
+      H_in - H_out, Q_conduction, q_given, 100.0 * ((H_in - H_out + Q_conduction) / q_given - 1.0),
+      T_out, T_plug);
 
   EXPECT_NEAR(diagnostic(out, "Q_particles"), -q_given, 1e-9 * q_given);
   EXPECT_NEAR(H_in - H_out + Q_conduction, q_given, 0.005 * q_given);

@@ -150,8 +150,8 @@ TEST(FluidErrors, VanishedHubEndsTheRun) {
   ASSERT_TRUE(rc.has_value()) << "bedsimFoam did not notice that the hub is gone";
   EXPECT_NE(*rc, 0);
   EXPECT_LT(std::chrono::steady_clock::now() - start, milliseconds(10000));
-  const std::string reason = std::string("wire error (") +
-                             wire::to_string(wire::ErrorKind::PeerGone) + ")";
+  const std::string reason =
+      std::string("wire error (") + wire::to_string(wire::ErrorKind::PeerGone) + ")";
   EXPECT_NE(fluid->log().find(reason), std::string::npos) << fluid->log();
 }
 

@@ -40,10 +40,10 @@ BedResult run_heated_bed(int ranks, int steps) {
   for (int k = 1; k <= steps; ++k) {
     pb::ParticleToFluid input = uniform_input(dem.cells(), k, k * 1e-3, kVoidage);
     for (int c = 0; c < n; ++c) {
-      const double speed = std::hypot(out.velocity(3 * c), out.velocity(3 * c + 1),
-                                      out.velocity(3 * c + 2));
-      const double beta = particle_beta(out.density(c), out.viscosity(c), kVoidage, speed,
-                                        kDiameter, 1.0, 1.0, A);
+      const double speed =
+          std::hypot(out.velocity(3 * c), out.velocity(3 * c + 1), out.velocity(3 * c + 2));
+      const double beta =
+          particle_beta(out.density(c), out.viscosity(c), kVoidage, speed, kDiameter, 1.0, 1.0, A);
       input.set_drag_coefficient(c, (1.0 - kVoidage) * beta / V_p);
       input.set_heat_coefficient(c, kHeatCoefficient);
       input.set_heat_coefficient_temperature(c, kHeatCoefficient * kParticleT);

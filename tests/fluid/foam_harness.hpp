@@ -7,8 +7,8 @@
 
 #include <chrono>
 #include <csignal>
-#include <cstring>
 #include <cstdlib>
+#include <cstring>
 #include <fcntl.h>
 #include <filesystem>
 #include <fstream>
@@ -48,12 +48,12 @@ inline bool have_bedsim_foam() {
 
 // In GoogleTest tests (gtest.h included first): skip, with the reason, when there is no solver.
 #if defined(GTEST_SKIP)
-#define BEDSIM_REQUIRE_FOAM()                                                              \
-  do {                                                                                     \
-    if (!::bedsim::test::have_bedsim_foam()) {                                             \
+#define BEDSIM_REQUIRE_FOAM()                                                               \
+  do {                                                                                      \
+    if (!::bedsim::test::have_bedsim_foam()) {                                              \
       GTEST_SKIP() << "bedsimFoam was not built (" << ::bedsim::test::bedsim_foam_program() \
-                   << " missing): run scripts/setup-openfoam-headers and reconfigure";     \
-    }                                                                                      \
+                   << " missing): run scripts/setup-openfoam-headers and reconfigure";      \
+    }                                                                                       \
   } while (0)
 #endif
 
@@ -111,7 +111,8 @@ inline void replace_in_file(const fs::path& path, const std::string& from, const
 inline std::vector<std::string> child_environment() {
   std::vector<std::string> env;
   for (char** e = environ; *e != nullptr; ++e) env.emplace_back(*e);
-  if (std::getenv("WM_PROJECT_DIR") == nullptr) env.emplace_back("WM_PROJECT_DIR=/usr/share/openfoam");
+  if (std::getenv("WM_PROJECT_DIR") == nullptr)
+    env.emplace_back("WM_PROJECT_DIR=/usr/share/openfoam");
   // Containers often forbid the cross-memory attach of Open MPI's shared-memory transport.
   env.emplace_back("OMPI_MCA_btl_vader_single_copy_mechanism=none");
   env.emplace_back("OMPI_MCA_rmaps_base_oversubscribe=1");
@@ -202,14 +203,14 @@ inline void run_tool(const std::vector<std::string>& argv, const fs::path& log,
 
 /// The gas and case settings a test writes into constant/bedsimProperties.
 struct CaseSettings {
-  double inlet_velocity = 2.0;         // m/s superficial
-  double inlet_temperature = 373.15;   // K
-  double initial_temperature = 373.15; // K
-  double pressure0 = 101325.0;         // Pa
-  double molar_mass = 0.028965;        // kg/mol
-  double gravity_z = -9.81;            // m/s^2
-  double handshake_timeout = 30.0;     // s
-  double step_timeout = 60.0;          // s
+  double inlet_velocity = 2.0;          // m/s superficial
+  double inlet_temperature = 373.15;    // K
+  double initial_temperature = 373.15;  // K
+  double pressure0 = 101325.0;          // Pa
+  double molar_mass = 0.028965;         // kg/mol
+  double gravity_z = -9.81;             // m/s^2
+  double handshake_timeout = 30.0;      // s
+  double step_timeout = 60.0;           // s
 };
 
 /// A scratch copy of one of the project's OpenFOAM cases, meshed.
@@ -370,12 +371,13 @@ inline std::unique_ptr<Child> start_bedsim_foam(const FoamCase& foam_case, const
     argv = {"mpirun", "--allow-run-as-root", "--oversubscribe", "-np", std::to_string(ranks)};
   }
   argv.push_back(bedsim_foam_program());
-  argv.insert(argv.end(), {"-case", foam_case.dir().string(), "-endpoint", dem.endpoint(),
-                           "-caseHash", dem.case_hash(), "-heartbeatMs",
-                           std::to_string(heartbeat_ms)});
+  argv.insert(argv.end(),
+              {"-case", foam_case.dir().string(), "-endpoint", dem.endpoint(), "-caseHash",
+               dem.case_hash(), "-heartbeatMs", std::to_string(heartbeat_ms)});
   if (ranks > 1) argv.push_back("-parallel");
   argv.insert(argv.end(), extra.begin(), extra.end());
-  return std::make_unique<Child>(argv, foam_case.dir() / ("log.bedsimFoam." + std::to_string(ranks)));
+  return std::make_unique<Child>(argv,
+                                 foam_case.dir() / ("log.bedsimFoam." + std::to_string(ranks)));
 }
 
 /// A ParticleToFluid with every array sized for `cells` and zero exchange.

@@ -9,8 +9,8 @@ namespace bedsim::test {
 
 /// Air as MODEL.md section 4 defines it (Xia et al. polynomials, ideal gas at p0).
 struct ReferenceAir {
-  double p0 = 101325.0;  // Pa
-  double M = 0.028965;   // kg/mol
+  double p0 = 101325.0;                     // Pa
+  double M = 0.028965;                      // kg/mol
   static constexpr double R = 8.314462618;  // J/(mol K)
 
   double rho(double T) const { return p0 * M / (R * T); }
@@ -18,8 +18,7 @@ struct ReferenceAir {
     return 7.21e-7 + 6.42e-8 * T - 3.65e-11 * T * T + 1.61e-14 * T * T * T;
   }
   static double cp(double T) {
-    return 1002.47 + 0.0483 * T + 4.49e-4 * T * T - 3.18e-7 * T * T * T +
-           6.53e-11 * T * T * T * T;
+    return 1002.47 + 0.0483 * T + 4.49e-4 * T * T - 3.18e-7 * T * T * T + 6.53e-11 * T * T * T * T;
   }
   static double kappa(double T) {
     return 0.0013 + 9.04e-5 * T - 1.08e-8 * T * T + 9.77e-12 * T * T * T;
@@ -52,12 +51,12 @@ inline double holzer_sommerfeld_cd(double Re_p, double phi, double phi_perp) {
 /// The drag coefficient beta per particle (N s/m): F_d = beta (u - v), with
 /// beta = 1/2 rho eps^(1-gamma) C_d A |u - v| (MODEL.md section 5, the paper's projected-area
 /// form), Re_p = rho d_p eps |u - v| / mu with u interstitial.
-inline double particle_beta(double rho, double mu, double eps, double speed, double d_p,
-                            double phi, double phi_perp, double area) {
+inline double particle_beta(double rho, double mu, double eps, double speed, double d_p, double phi,
+                            double phi_perp, double area) {
   const double Re_p = rho * d_p * eps * speed / mu;
   const double gamma = di_felice_gamma(Re_p);
-  return 0.5 * rho * std::pow(eps, 1.0 - gamma) * holzer_sommerfeld_cd(Re_p, phi, phi_perp) *
-         area * speed;
+  return 0.5 * rho * std::pow(eps, 1.0 - gamma) * holzer_sommerfeld_cd(Re_p, phi, phi_perp) * area *
+         speed;
 }
 
 /// Ergun (1952) pressure gradient of a packed bed (Pa/m), superficial velocity u_s and the
