@@ -120,7 +120,7 @@ void foam_step(benchmark::State& state, const Config& config) {
   std::vector<double> samples;
   samples.reserve(1024);
   const double cpu_before = tree_cpu_seconds(session->fluid->pid());
-  for (auto _ : state) {
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): Google Benchmark's loop
     ++session->step;
     session->input.set_step(session->step);
     session->input.set_time(static_cast<double>(session->step) * session->dt);

@@ -1,7 +1,9 @@
 // bedsimFoam's checkpoint: a run stopped after a CHECKPOINT and resumed with -resumeFrom must
 // continue exactly as the uninterrupted run, bit for bit (same build, same inputs).
 #include <cmath>
+#include <cstdint>
 #include <cstring>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -41,25 +43,42 @@ pb::ParticleToFluid bed_input(const pb::MeshDescription& mesh, const pb::FluidTo
   return input;
 }
 
+// The bit pattern of a double: "bit for bit" tells -0.0 from 0.0, which == does not.
+std::uint64_t bits(double value) {
+  std::uint64_t pattern = 0;
+  std::memcpy(&pattern, &value, sizeof pattern);
+  return pattern;
+}
+
 // Two answers are the same bit for bit (every array, every diagnostic).
 ::testing::AssertionResult bit_identical(const pb::FluidToParticle& a,
                                          const pb::FluidToParticle& b) {
-  const auto same = [](const google::protobuf::RepeatedField<double>& x,
-                       const google::protobuf::RepeatedField<double>& y) {
-    return x.size() == y.size() &&
-           std::memcmp(x.data(), y.data(), sizeof(double) * static_cast<std::size_t>(x.size())) ==
-               0;
+  using Array = google::protobuf::RepeatedField<double>;
+  const std::pair<const char*, const Array* (*)(const pb::FluidToParticle&)> arrays[] = {
+      {"velocity", [](const pb::FluidToParticle& f) { return &f.velocity(); }},
+      {"temperature", [](const pb::FluidToParticle& f) { return &f.temperature(); }},
+      {"density", [](const pb::FluidToParticle& f) { return &f.density(); }},
+      {"viscosity", [](const pb::FluidToParticle& f) { return &f.viscosity(); }},
+      {"conductivity", [](const pb::FluidToParticle& f) { return &f.conductivity(); }},
+      {"heat_capacity", [](const pb::FluidToParticle& f) { return &f.heat_capacity(); }},
+      {"pressure_gradient", [](const pb::FluidToParticle& f) { return &f.pressure_gradient(); }},
   };
-  if (!same(a.velocity(), b.velocity())) return ::testing::AssertionFailure() << "velocity";
-  if (!same(a.temperature(), b.temperature()))
-    return ::testing::AssertionFailure() << "temperature";
-  if (!same(a.density(), b.density())) return ::testing::AssertionFailure() << "density";
-  if (!same(a.pressure_gradient(), b.pressure_gradient())) {
-    return ::testing::AssertionFailure() << "pressure_gradient";
+  for (const auto& [name, get] : arrays) {
+    const Array& x = *get(a);
+    const Array& y = *get(b);
+    if (x.size() != y.size()) return ::testing::AssertionFailure() << name << " length";
+    for (int i = 0; i < x.size(); ++i) {
+      if (bits(x[i]) != bits(y[i])) {
+        return ::testing::AssertionFailure() << name << "[" << i << "]: " << x[i] << " vs " << y[i];
+      }
+    }
+  }
+  if (a.diagnostics().size() != b.diagnostics().size()) {
+    return ::testing::AssertionFailure() << "number of diagnostics";
   }
   for (const auto& [key, value] : a.diagnostics()) {
     const auto other = b.diagnostics().find(key);
-    if (other == b.diagnostics().end() || std::memcmp(&value, &other->second, sizeof value) != 0) {
+    if (other == b.diagnostics().end() || bits(value) != bits(other->second)) {
       return ::testing::AssertionFailure() << "diagnostic " << key;
     }
   }

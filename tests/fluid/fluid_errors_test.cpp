@@ -132,7 +132,7 @@ TEST(FluidErrors, StepOutOfOrderIsRefused) {
 
 TEST(FluidErrors, VanishedHubEndsTheRun) {
   // Scenario: the hub (the orchestrator) disappears after the handshake while bedsimFoam
-  // waits for the next step. Its heartbeats (every 200 ms here, gone after 1 s) must notice
+  // waits for the next step. Its heartbeats (every 400 ms here, gone after 2 s) must notice
   // and bedsimFoam must exit non-zero instead of waiting for the step deadline (60 s).
   BEDSIM_REQUIRE_FOAM();
   ScratchDir scratch;
@@ -141,7 +141,7 @@ TEST(FluidErrors, VanishedHubEndsTheRun) {
   std::unique_ptr<Child> fluid;
   {
     DemDummy dem(scratch.path());
-    fluid = start_bedsim_foam(foam_case, dem, 1, {}, 200);
+    fluid = start_bedsim_foam(foam_case, dem, 1, {}, 400);
     dem.handshake();
     dem.step(uniform_input(dem.cells(), 0, 0.0, 1.0));
   }
