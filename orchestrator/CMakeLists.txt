@@ -11,3 +11,5 @@ if(BEDSIM_ORCH_SRCS)
   target_link_libraries(bedsim PRIVATE bedsim_orch)
   bedsim_target_options(bedsim)
 endif()
+# bedsim plot runs this script with Debian's matplotlib; it lands next to the programs.
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/plot/bedsim_plot.py ${CMAKE_BINARY_DIR}/bin/bedsim_plot.py COPYONLY)

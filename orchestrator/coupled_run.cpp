@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -235,6 +236,7 @@ class CoupledRun {
   ConductorState state_;
   std::string held_f2p_;  // bytes of the FluidToParticle held at the cut
   pb::Envelope in_, out_;
+  std::deque<wire::Frame> pending_;  // frames that came early (e.g. a mesh during the Hellos)
   std::map<std::string, double> last_dem_, last_fluid_;
   Clock::time_point started_ = Clock::now();
   Clock::time_point last_checkpoint_ = Clock::now();
@@ -242,6 +244,7 @@ class CoupledRun {
   std::uint64_t steps_this_sitting_ = 0;
   bool fluid_process_ = false;
   fs::path sock_dir_;
+  std::string phase_ = "starting the peers";  // what bedsim is doing, for messages
 };
 
 ChildProcess* CoupledRun::child_for(pb::Role r) {
@@ -254,10 +257,10 @@ void CoupledRun::check_children() {
   for (std::optional<ChildProcess>* c : {&dem_, &fluid_}) {
     if (!*c) continue;
     if (const auto st = (*c)->poll()) {
-      throw RunFailure(3, fmt::format("{} (pid {}) {} during the run; its last log lines "
+      throw RunFailure(3, fmt::format("{} (pid {}) {} while bedsim was {}; its last log lines "
                                       "({}):\n{}",
-                                      (*c)->name(), (*c)->pid(), st->describe(), (*c)->log_path(),
-                                      (*c)->log_tail(12)));
+                                      (*c)->name(), (*c)->pid(), st->describe(), phase_,
+                                      (*c)->log_path(), (*c)->log_tail(12)));
     }
   }
 }
@@ -279,12 +282,19 @@ const pb::Envelope& CoupledRun::await(pb::Role from, pb::Envelope::PayloadCase e
                                       std::string* bytes) {
   const auto deadline = Clock::now() + std::chrono::duration<double>(p_.settings.step_timeout);
   while (true) {
-    check_children();
+    // Messages first, then the children's status: a peer may answer and exit at once (STOP),
+    // and its answer must not be lost to the news of its exit.
     wire::Frame frame;
     try {
-      frame = hub_->receive(std::chrono::milliseconds(200));
+      if (!pending_.empty()) {
+        frame = std::move(pending_.front());
+        pending_.pop_front();
+      } else {
+        frame = hub_->receive(std::chrono::milliseconds(200));
+      }
     } catch (const wire::WireError& e) {
       if (e.kind() == wire::ErrorKind::Timeout) {
+        check_children();
         if (Clock::now() > deadline) {
           throw RunFailure(3, fmt::format("no message from {} for {} s (run.step_timeout): it is "
                                           "stuck or stopped; see {}",
@@ -294,6 +304,9 @@ const pb::Envelope& CoupledRun::await(pb::Role from, pb::Envelope::PayloadCase e
         continue;
       }
       if (e.kind() == wire::ErrorKind::PeerGone) {
+        // Another peer left (one already stopped, or one whose death the exit status will
+        // report at the next quiet moment): keep waiting for this one.
+        if (hub_->connected(from)) continue;
         // Prefer the exit status (it says how the process died) when it is already known.
         for (int i = 0; i < 20; ++i) {
           check_children();
@@ -376,6 +389,7 @@ void CoupledRun::start_children() {
 }
 
 void CoupledRun::handshake() {
+  phase_ = "waiting for the peers' Hello";
   std::vector<pb::Role> peers = {pb::ROLE_DEM};
   if (fluid_process_) peers.push_back(pb::ROLE_FLUID);
   std::map<pb::Role, bool> said_hello;
@@ -396,11 +410,16 @@ void CoupledRun::handshake() {
     }
     pb::Envelope env;
     wire::parse_envelope(frame.bytes, env);
-    if (recorder_) recorder_->write(env.sequence(), frame.from, env.receiver(), frame.bytes);
     if (env.payload_case() != pb::Envelope::kHello) {
+      if (said_hello.count(frame.from) != 0) {
+        // A greeted peer goes on (the fluid sends its mesh): keep it for later.
+        pending_.push_back(std::move(frame));
+        continue;
+      }
       throw RunFailure(3, fmt::format("{} sent {} before its Hello", wire::role_name(frame.from),
                                       wire::payload_name(env)));
     }
+    if (recorder_) recorder_->write(env.sequence(), frame.from, env.receiver(), frame.bytes);
     try {
       wire::check_hello(env.hello(), p_.hash);
     } catch (const wire::WireError& e) {
@@ -435,12 +454,14 @@ void CoupledRun::handshake() {
     send(pb::ROLE_DEM, mesh);
   }
   std::string ack;
+  phase_ = "waiting for the DEM to accept the mesh";
   await(pb::ROLE_DEM, pb::Envelope::kAck, &ack);
   progress_.note("dem", in_.ack().what());
   if (fluid_process_) forward(pb::ROLE_FLUID, ack, pb::ROLE_DEM);
 }
 
 void CoupledRun::output(bool snapshot) {
+  phase_ = fmt::format("writing the outputs of step {}", state_.step);
   for (pb::Role r : {pb::ROLE_DEM, pb::ROLE_FLUID}) {
     if (r == pb::ROLE_FLUID && !fluid_process_) continue;
     pb::Envelope env;
@@ -465,6 +486,7 @@ void CoupledRun::output(bool snapshot) {
 }
 
 void CoupledRun::checkpoint() {
+  phase_ = fmt::format("writing the checkpoint of step {}", state_.step);
   const fs::path name = fmt::format("step-{:010d}", state_.step);
   const fs::path dir = dir_ / "checkpoints" / name;
   fs::create_directories(dir / "fluid");
@@ -526,6 +548,7 @@ void CoupledRun::loop() {
     forward(pb::ROLE_DEM, held_f2p_, pb::ROLE_FLUID);
   }
   while (true) {
+    phase_ = fmt::format("waiting for the DEM's step {} (t = {:.6g} s)", state_.step + (resume_ || state_.step ? 1 : 0), state_.time);
     await(pb::ROLE_DEM, pb::Envelope::kParticleToFluid, &bytes);
     const std::uint64_t k = in_.particle_to_fluid().step();
     const double t = in_.particle_to_fluid().time();
@@ -533,6 +556,7 @@ void CoupledRun::loop() {
     std::string f2p_bytes;
     if (fluid_process_) {
       forward(pb::ROLE_FLUID, bytes, pb::ROLE_DEM);
+      phase_ = fmt::format("waiting for the fluid's step {}", k);
       await(pb::ROLE_FLUID, pb::Envelope::kFluidToParticle, &f2p_bytes);
       f2p = in_;
     } else {
@@ -558,19 +582,21 @@ void CoupledRun::loop() {
 }
 
 void CoupledRun::stop_children() {
+  // One peer at a time: STOP, its Ack, then its exit (a clean exit of a stopped peer is not a
+  // failure, so it leaves the watch list before the next one is stopped).
   for (pb::Role r : {pb::ROLE_DEM, pb::ROLE_FLUID}) {
-    if (r == pb::ROLE_FLUID && !fluid_process_) continue;
+    std::optional<ChildProcess>& child = r == pb::ROLE_DEM ? dem_ : fluid_;
+    if (!child) continue;
+    phase_ = std::string("stopping ") + child->name();
     pb::Envelope env;
     env.mutable_control()->set_kind(pb::Control::KIND_STOP);
     send(r, env);
     await(r, pb::Envelope::kAck);
-  }
-  for (std::optional<ChildProcess>* c : {&dem_, &fluid_}) {
-    if (!*c) continue;
-    const ExitStatus st = (*c)->stop(30.0);
+    const ExitStatus st = child->stop(30.0);
+    const std::string name = child->name(), log = child->log_path();
+    child.reset();
     if (st.signal != 0 || st.code != 0) {
-      throw RunFailure(3, fmt::format("{} {} after STOP; see {}", (*c)->name(), st.describe(),
-                                      (*c)->log_path()));
+      throw RunFailure(3, fmt::format("{} {} after STOP; see {}", name, st.describe(), log));
     }
   }
 }

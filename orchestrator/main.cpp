@@ -11,6 +11,9 @@
 
 #include "case_file.hpp"
 #include "coupled_run.hpp"
+#include "process.hpp"
+
+#include <unistd.h>
 
 int main(int argc, char** argv) {
   CLI::App app{"bedsim: CFD-DEM heat transfer in beds of super-ellipsoid particles"};
@@ -42,6 +45,12 @@ int main(int argc, char** argv) {
   resume_cmd->add_option("--end-time", resume_end, "A later end time, s");
   resume_cmd->add_option("--threads", resume_threads, "DEM threads")->check(CLI::PositiveNumber);
 
+  std::vector<std::string> plot_dirs;
+  std::string plot_out;
+  CLI::App* plot_cmd = app.add_subcommand("plot", "PNG charts of a run (several runs: overlaid)");
+  plot_cmd->add_option("dirs", plot_dirs, "Run directories")->required()->check(CLI::ExistingDirectory);
+  plot_cmd->add_option("--out", plot_out, "Where to write the PNG files (default RUN/plots)");
+
   bool markdown = false;
   CLI::App* keys_cmd = app.add_subcommand("keys", "List bedsim's own case keys");
   keys_cmd->add_flag("--markdown", markdown, "As a Markdown table");
@@ -54,6 +63,20 @@ int main(int argc, char** argv) {
   if (*run_cmd) return bedsim::orch::run_command(run);
   if (*check_cmd) return bedsim::orch::check_command(run);
   if (*resume_cmd) return bedsim::orch::resume_command(resume_dir, resume_end, resume_threads);
+  if (*plot_cmd) {
+    std::vector<std::string> argv = {"/usr/bin/python3", bedsim::orch::executable_dir() + "/bedsim_plot.py"};
+    argv.insert(argv.end(), plot_dirs.begin(), plot_dirs.end());
+    if (!plot_out.empty()) {
+      argv.push_back("--out");
+      argv.push_back(plot_out);
+    }
+    std::vector<char*> args;
+    for (std::string& a : argv) args.push_back(a.data());
+    args.push_back(nullptr);
+    ::execv(args[0], args.data());
+    std::cerr << "bedsim plot: cannot run /usr/bin/python3 (install python3-matplotlib: scripts/setup)\n";
+    return 2;
+  }
   if (*keys_cmd) {
     if (markdown) {
       std::cout << bedsim::config::markdown(bedsim::orch::orchestrator_keys(), "Orchestrator keys (bedsim)");

@@ -89,7 +89,7 @@ void NeighborList::build(const std::vector<Vec3>& x, const std::vector<double>& 
       }
     }
   };
-#pragma omp parallel for schedule(dynamic, 256)
+#pragma omp parallel for schedule(dynamic, 256) if (n > 2048)
   for (std::size_t i = 0; i < n; ++i) {
     std::uint32_t count = 0;
     visit(i, [&](std::uint32_t) { ++count; });
@@ -97,7 +97,7 @@ void NeighborList::build(const std::vector<Vec3>& x, const std::vector<double>& 
   }
   for (std::size_t i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
   second_.resize(offset_[n]);
-#pragma omp parallel for schedule(dynamic, 256)
+#pragma omp parallel for schedule(dynamic, 256) if (n > 2048)
   for (std::size_t i = 0; i < n; ++i) {
     std::uint32_t pos = offset_[i];
     visit(i, [&](std::uint32_t j) { second_[pos++] = j; });
@@ -131,10 +131,11 @@ bool NeighborList::needs_rebuild(const std::vector<Vec3>& x) const {
   if (builds_ == 0 || x.size() != x_ref_.size() || offset_.size() != x.size() + 1) return true;
   const double limit2 = 0.25 * skin_ * skin_;
   const std::size_t n = x.size();
+  (void)limit2;
   int moved = 0;
-#pragma omp parallel for schedule(static) reduction(| : moved)
+#pragma omp parallel for schedule(static) reduction(| : moved) if (n > 2048)
   for (std::size_t i = 0; i < n; ++i) {
-    if ((x[i] - x_ref_[i]).squaredNorm() > limit2) moved = 1;
+    if (moved_too_far(i, x[i])) moved = 1;
   }
   return moved != 0;
 }

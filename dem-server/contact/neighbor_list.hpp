@@ -25,6 +25,13 @@ class NeighborList {
   /// True when some particle moved more than skin/2 since the last build (or never built, or
   /// the particle count changed).
   bool needs_rebuild(const std::vector<Vec3>& x) const;
+  /// True when the list was built for n particles (a rebuild is then only needed if one moved
+  /// more than half the skin: moved_too_far).
+  bool built_for(std::size_t n) const { return builds_ > 0 && x_ref_.size() == n && offset_.size() == n + 1; }
+  /// Particle i at x has moved more than half the skin since the last build (NaN counts too).
+  bool moved_too_far(std::size_t i, const Vec3& x) const {
+    return !((x - x_ref_[i]).squaredNorm() <= 0.25 * skin_ * skin_);
+  }
 
   std::size_t particle_count() const { return offset_.empty() ? 0 : offset_.size() - 1; }
   std::size_t pair_count() const { return second_.size(); }
@@ -75,7 +82,7 @@ void NeighborList::transfer(const NeighborList& old_list, const std::vector<T>& 
   const std::size_t n = new_list.particle_count();
   new_data.assign(new_list.pair_count(), fresh);
   if (old_list.particle_count() != n) return;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > 2048)
   for (std::size_t i = 0; i < n; ++i) {
     std::uint32_t p_old = old_list.begin(i);
     const std::uint32_t old_end = old_list.end(i);

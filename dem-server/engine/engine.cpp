@@ -96,11 +96,25 @@ std::size_t Engine::add_particle(std::uint16_t type, const Vec3& x, const Quat& 
   return i;
 }
 
-void Engine::half_kick_all() {
-  const double hdt = 0.5 * settings_.dt;
+namespace {
+// Below this many particles the loops run on one thread: a parallel region costs more than
+// the work (and much more on a loaded machine, where spinning threads lose their cores).
+constexpr std::size_t kParallelParticles = 512;
+}  // namespace
+
+void Engine::step() {
+  const double dt = settings_.dt;
+  const double hdt = 0.5 * dt;
   const std::size_t n = size();
+  const bool parallel = n >= kParallelParticles;
+  if (!forces_ready_) compute_forces(true);
+  const double t0 = omp_get_wtime();
+
+  // 1. Half kick and drift (velocity Verlet); note whether the Verlet list is still valid.
   const bool exchange = fluid_.active;
-#pragma omp parallel for schedule(static)
+  const bool list_valid = list_.built_for(n);
+  int moved = list_valid ? 0 : 1;
+#pragma omp parallel for schedule(static) reduction(| : moved) if (parallel)
   for (std::size_t i = 0; i < n; ++i) {
     const ParticleType& t = types_[p_.type[i]];
     half_kick(p_.v[i], p_.L[i], p_.F[i], p_.T[i], t.inv_mass, hdt);
@@ -109,42 +123,32 @@ void Engine::half_kick_all() {
       exchange_.beta_v[i] += hdt * p_.beta_v[i];
       exchange_.buoyancy[i] += hdt * p_.buoyancy[i];
     }
-  }
-}
-
-void Engine::step() {
-  const double dt = settings_.dt;
-  const std::size_t n = size();
-  if (!forces_ready_) compute_forces();
-
-  // 1. Half kick and drift.
-  half_kick_all();
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    const ParticleType& t = types_[p_.type[i]];
     p_.omega[i] = drift(p_.x[i], p_.q[i], p_.v[i], p_.L[i], t.inv_inertia, dt);
     p_.R[i] = p_.q[i].toRotationMatrix();
+    if (list_valid && list_.moved_too_far(i, p_.x[i])) moved = 1;
   }
   ++clock_steps_;
   ++steps_;
+  counters_.seconds_integration += omp_get_wtime() - t0;
 
   // 2-4. Forces at the new positions (half-step velocities).
-  compute_forces();
+  compute_forces(moved != 0);
+  const double t1 = omp_get_wtime();
 
-  // 5. Second half kick; temperatures by explicit Euler with the heat rates of the state at
-  // the start of the step's thermal update (Eq. 4).
-  half_kick_all();
-  // Angular velocity consistent with the kicked angular momentum.
-#pragma omp parallel for schedule(static)
+  // 5. Second half kick; angular velocity from the kicked angular momentum; temperatures by
+  // explicit Euler with the heat rates of the step's start temperatures (Eq. 4).
+  const bool heat = settings_.heat.enabled;
+#pragma omp parallel for schedule(static) if (parallel)
   for (std::size_t i = 0; i < n; ++i) {
     const ParticleType& t = types_[p_.type[i]];
+    half_kick(p_.v[i], p_.L[i], p_.F[i], p_.T[i], t.inv_mass, hdt);
     p_.omega[i] = p_.R[i] * t.inv_inertia.cwiseProduct(p_.R[i].transpose() * p_.L[i]);
-  }
-  if (settings_.heat.enabled) {
-    const bool exchange = fluid_.active;
-#pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      const ParticleType& t = types_[p_.type[i]];
+    if (exchange) {
+      exchange_.beta[i] += hdt * p_.beta[i];
+      exchange_.beta_v[i] += hdt * p_.beta_v[i];
+      exchange_.buoyancy[i] += hdt * p_.buoyancy[i];
+    }
+    if (heat) {
       const double mc = t.mass * materials_[t.material].heat_capacity;
       if (exchange) {
         exchange_.hA[i] += dt * p_.hA[i];
@@ -156,13 +160,20 @@ void Engine::step() {
       p_.temperature[i] += dt * p_.q_total[i] / mc;
     }
   }
-  if (fluid_.active) exchange_.elapsed += dt;
+  if (exchange) exchange_.elapsed += dt;
+  counters_.seconds_integration += omp_get_wtime() - t1;
 }
 
-void Engine::compute_forces() {
-  if (list_.needs_rebuild(p_.x)) rebuild_list();
+void Engine::compute_forces(bool rebuild) {
+  const double t0 = omp_get_wtime();
+  if (rebuild || !list_.built_for(size())) rebuild_list();
+  const double t1 = omp_get_wtime();
   pair_pass();
+  const double t2 = omp_get_wtime();
   particle_pass();
+  counters_.seconds_list += t1 - t0;
+  counters_.seconds_pairs += t2 - t1;
+  counters_.seconds_particles += omp_get_wtime() - t2;
   forces_ready_ = true;
 }
 
@@ -184,8 +195,10 @@ void Engine::pair_pass() {
   const bool conduct = heat.enabled && heat.particle_particle;
   const auto& second = list_.second();
   std::uint64_t box_tests = 0, narrow_calls = 0, contacts = 0;
+  const std::size_t threads = static_cast<std::size_t>(omp_get_max_threads());
+  if (thread_stats_.size() < threads) thread_stats_.resize(threads);
 
-#pragma omp parallel reduction(+ : box_tests, narrow_calls, contacts)
+#pragma omp parallel reduction(+ : box_tests, narrow_calls, contacts) if (n >= kParallelParticles)
   {
     NarrowPhaseStats& stats = thread_stats_[static_cast<std::size_t>(omp_get_thread_num())];
 #pragma omp for schedule(dynamic, 32)
@@ -268,7 +281,7 @@ void Engine::particle_pass() {
   const auto& rev = list_.reverse_pairs();
   const Vec3 g = settings_.gravity;
   std::uint64_t wall_contacts = 0;
-#pragma omp parallel for schedule(static) reduction(+ : wall_contacts)
+#pragma omp parallel for schedule(static) reduction(+ : wall_contacts) if (n >= kParallelParticles)
   for (std::size_t i = 0; i < n; ++i) {
     const ParticleType& t = types_[p_.type[i]];
     Vec3 F = t.mass * g;

@@ -102,6 +102,11 @@ struct EngineCounters {
   std::uint64_t wall_contacts = 0;    // touching particle-wall contacts this step
   std::uint64_t list_builds = 0;      // cumulative
   NarrowPhaseStats narrow;            // cumulative
+  // Wall time spent per phase, cumulative, s (for the benchmarks' breakdown).
+  double seconds_integration = 0.0;   // kicks, drift, temperature update
+  double seconds_list = 0.0;          // Verlet list rebuilds (grid binning, pair search)
+  double seconds_pairs = 0.0;         // pair pass: box tests, narrow phase, contact forces
+  double seconds_particles = 0.0;     // particle pass: sums, walls, fluid forcing
 };
 
 class Engine {
@@ -185,11 +190,10 @@ class Engine {
     double overlap = 0.0;        // m
   };
 
-  void compute_forces();
+  void compute_forces(bool rebuild);
   void pair_pass();
   void particle_pass();
   void rebuild_list();
-  void half_kick_all();
   void wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double& Q_wall);
   void fluid_forcing(std::size_t i, Vec3& F, double& Q_conv);
 

@@ -91,7 +91,8 @@ std::uint64_t insert_particles(Engine& engine, const InsertionSpec& spec) {
     const Vec3 x = spec.lo + Vec3(uniform(rng) * span.x(), uniform(rng) * span.y(),
                                   uniform(rng) * span.z());
     const double u1 = uniform(rng), u2 = uniform(rng), u3 = uniform(rng);
-    const Quat q = uniform_rotation(u1, u2, u3);
+    const Quat q = spec.fixed_axis ? Quat::FromTwoVectors(Vec3::UnitZ(), spec.axis)
+                                   : uniform_rotation(u1, u2, u3);
     const Mat3 R = q.toRotationMatrix();
     const Vec3 half = aabb_half(R, type.shape.half_extents());
     bool inside = true;

@@ -42,6 +42,8 @@ const std::vector<KeySpec>& dem_keys() {
       {"particles.<name>.insertion.z_max", "number", "m", "required for a cylinder", "Cylinder: highest z"},
       {"particles.<name>.insertion.velocity", "vector3", "m/s", "[0, 0, 0]", "Initial velocity"},
       {"particles.<name>.insertion.seed", "integer", "-", "1", "Random seed (positions, orientations)"},
+      {"particles.<name>.insertion.axis", "vector3", "-", "random",
+       "Give every particle this axis direction instead of a random orientation"},
       {"walls", "table", "-", "none", "Rigid walls, one table [walls.<name>] each"},
       {"walls.<name>", "table", "-", "-", "A wall"},
       {"walls.<name>.kind", "string", "-", "\"plane\"", "\"plane\" or \"cylinder\" (particles inside)"},
@@ -221,6 +223,12 @@ DemCase read_dem_case(const toml::table& root, const std::string& file,
         if (!(spec.hi.z() > spec.lo.z())) ins.fail("z_max", "must exceed z_min");
       }
       spec.velocity = vec(ins.vector3("velocity", {0.0, 0.0, 0.0}));
+      if (ins.has("axis")) {
+        spec.axis = vec(ins.vector3("axis"));
+        if (!(spec.axis.norm() > 0.0)) ins.fail("axis", "expected a non-zero direction");
+        spec.axis.normalize();
+        spec.fixed_axis = true;
+      }
       const std::int64_t seed = ins.integer("seed", 1);
       if (seed < 0) ins.fail("seed", "expected a non-negative integer");
       spec.seed = static_cast<std::uint64_t>(seed);

@@ -23,6 +23,8 @@ struct InsertionSpec {
   double radius = 0.0;                        // cylinder radius, m
   double temperature = 0.0;                   // K
   Vec3 velocity = Vec3::Zero();               // m/s
+  bool fixed_axis = false;                    // all particles with their axis along `axis`
+  Vec3 axis = Vec3::UnitZ();                  // (otherwise uniformly random orientations)
   std::uint64_t seed = 1;
 };
 

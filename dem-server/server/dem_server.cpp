@@ -81,6 +81,8 @@ class DemServer {
   void send_progress(const std::string& phase, double fraction, const std::string& message,
                      const std::map<std::string, double>& values);
   void watch_numerics() const;
+  void check_biot(std::map<std::string, double>& values);
+  std::vector<char> biot_warned_;  // per material
   pb::Envelope& envelope() {
     out_.Clear();
     return out_;
@@ -410,8 +412,36 @@ void DemServer::output(const pb::Control& c, std::uint64_t of_sequence) {
   std::map<std::string, double> values =
       series_values(*engine_, s.domain_lo, s.domain_hi, pixel, thermal_start_);
   values["dem_step"] = static_cast<double>(engine_->step_count());
+  check_biot(values);
   if (!c.path().empty()) snapshots_->write(*engine_, c.path(), engine_->time());
   send_ack(of_sequence, "output", &values);
+}
+
+void DemServer::check_biot(std::map<std::string, double>& values) {
+  // Bi = h d_p / k_p with h = (h A) / A of the last evaluation (MODEL.md section 3).
+  const ParticleArrays& p = engine_->particles();
+  std::vector<double> bi_max(case_.materials.size(), 0.0);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const ParticleType& t = engine_->types()[p.type[i]];
+    const double h = p.hA[i] / t.shape.surface_area();
+    const double bi = h * t.shape.equivalent_diameter() / case_.materials[t.material].conductivity;
+    bi_max[t.material] = std::max(bi_max[t.material], bi);
+  }
+  biot_warned_.resize(case_.materials.size(), 0);
+  double overall = 0.0;
+  for (std::size_t m = 0; m < bi_max.size(); ++m) {
+    overall = std::max(overall, bi_max[m]);
+    if (bi_max[m] > 0.1 && !biot_warned_[m]) {
+      biot_warned_[m] = 1;
+      const std::string msg = fmt::format(
+          "the Biot number of material '{}' reaches {:.3g}, above the lumped-model limit 0.1: "
+          "particle temperatures are not uniform inside, the lumped model overstates the "
+          "heating of their cores", case_.materials[m].name, bi_max[m]);
+      spdlog::warn("{}", msg);
+      send_progress("warning", -1.0, msg, {{"biot", bi_max[m]}});
+    }
+  }
+  values["Biot_max"] = overall;
 }
 
 void DemServer::checkpoint(const pb::Control& c, std::uint64_t of_sequence) {

@@ -79,8 +79,8 @@ PrescribedGas read_prescribed(const toml::table& root, const std::string& file) 
   }
   const auto cells = r.vector3("cells", {1.0, 1.0, 1.0});
   for (int d = 0; d < 3; ++d) {
-    if (cells[d] < 1.0 || cells[d] != static_cast<double>(static_cast<int>(cells[d])) || cells[d] > 1000.0) {
-      r.fail("cells", "expected three whole numbers from 1 to 1000");
+    if (cells[d] < 1.0 || cells[d] != static_cast<double>(static_cast<int>(cells[d])) || cells[d] > 100000.0) {
+      r.fail("cells", "expected three whole numbers from 1 to 100000");
     }
     g.cells[d] = static_cast<int>(cells[d]);
   }

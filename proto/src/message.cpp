@@ -46,6 +46,8 @@ const char* payload_name(const pb::Envelope& envelope) {
       return "error";
     case pb::Envelope::kAck:
       return "ack";
+    case pb::Envelope::kProgress:
+      return "progress";
     case pb::Envelope::PAYLOAD_NOT_SET:
       return "none";
   }

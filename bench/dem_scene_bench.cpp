@@ -1,0 +1,148 @@
+// Times the DEM on settled beds of the paper's cylinders (issue: DEM core benchmark).
+//
+//   dem_scene_bench --scene fixed-bed|fluidized-bed [--threads N] [--steps S] [--repeats R]
+//                   [--cache DIR] [--count N]
+//
+// The bed is built from the case file (cases/<scene>/<scene>.toml: particles, walls, contact
+// law, time step), poured and settled once, and cached as a checkpoint in --cache (default
+// build/bench-cache). Then R repeats of S steps are timed from the settled state; the report
+// gives the median particle-steps per second, contact evaluations per second, the share of
+// time per phase and the memory per particle.
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+
+#include "engine/insertion.hpp"
+#include "io/case_config.hpp"
+#include "io/checkpoint.hpp"
+
+using namespace bedsim::dem;
+namespace fs = std::filesystem;
+
+namespace {
+
+DemCase load_scene(const std::string& scene, std::size_t count) {
+  const std::string file = std::string(BEDSIM_SOURCE_DIR) + "/cases/" + scene + "/" + scene + ".toml";
+  auto consumed = std::make_shared<bedsim::config::Consumed>();
+  DemCase c = read_dem_case(bedsim::config::load_case(file), file, consumed);
+  if (count > 0) c.insertions.at(0).count = count;
+  c.settings.heat.enabled = false;
+  return c;
+}
+
+std::size_t bytes_per_particle(const Engine& e) {
+  Engine::State s;
+  e.save_state(s);
+  std::size_t bytes = 0;
+  s.particles.visit([&](const auto& a) { bytes += a.capacity() * sizeof(a[0]); });
+  bytes += s.pair_state.capacity() * sizeof(Engine::PairState) +
+           s.list_second.capacity() * sizeof(std::uint32_t) * 3 +  // second, first, reverse
+           s.list_offset.capacity() * sizeof(std::uint32_t) * 2 +
+           s.wall_state.capacity() * sizeof(Engine::WallState) +
+           s.list_reference.capacity() * sizeof(Vec3);
+  // Pair results (force, point, heat, normal force, overlap) live beside the pair states.
+  bytes += s.pair_state.size() * (2 * sizeof(Vec3) + 3 * sizeof(double));
+  return e.size() ? bytes / e.size() : 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"DEM benchmark on settled beds"};
+  std::string scene = "fixed-bed", cache = "build/bench-cache";
+  int threads = 1, steps = 2000, repeats = 5;
+  std::size_t count = 0;
+  app.add_option("--scene", scene)->check(CLI::IsMember({"fixed-bed", "fluidized-bed"}));
+  app.add_option("--threads", threads);
+  app.add_option("--steps", steps);
+  app.add_option("--repeats", repeats);
+  app.add_option("--cache", cache);
+  app.add_option("--count", count, "Particle count (default: the case's)");
+  CLI11_PARSE(app, argc, argv);
+
+  const DemCase c = load_scene(scene, count);
+  const std::size_t n = c.insertions.at(0).count;
+  fs::create_directories(cache);
+  const std::string file = fmt::format("{}/{}-{}.state", cache, scene, n);
+  const std::string tag = fmt::format("bench {} {}", scene, n);
+  omp_set_num_threads(2);
+  if (!fs::exists(file)) {
+    Engine e = make_engine(c);
+    const auto t0 = std::chrono::steady_clock::now();
+    insert_particles(e, c.insertions[0]);
+    double calm = 0.0;
+    while (calm < c.settle.hold_time && e.time() < 2.0 * c.settle.max_time) {
+      e.step();
+      calm = e.max_speed() < c.settle.max_speed ? calm + c.settings.dt : 0.0;
+      if (e.step_count() % 5000 == 0) {
+        std::cerr << fmt::format("settling {}: t = {:.3f} s, max speed {:.3g} m/s, {:.0f} s wall\n",
+                                 scene, e.time(), e.max_speed(),
+                                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      }
+    }
+    Engine::State s;
+    e.save_state(s);
+    write_checkpoint(file, s, {{"settle_time", e.time()}}, tag);
+    std::cerr << fmt::format("settled {} particles in {:.3f} s simulated; cached in {}\n", n, e.time(), file);
+  }
+  CheckpointExtras extras;
+  const Engine::State settled = read_checkpoint(file, tag, extras);
+  omp_set_num_threads(threads);
+  std::vector<double> rates, contact_rates, narrow_rates;
+  EngineCounters last;
+  double contacts_per_particle = 0.0, pairs_per_particle = 0.0, box_per_particle = 0.0;
+  std::size_t memory = 0;
+  for (int r = 0; r < repeats; ++r) {
+    Engine e = make_engine(c);
+    e.load_state(settled);
+    e.step();  // warm caches and the list
+    const EngineCounters before = e.counters();
+    std::uint64_t contacts = 0, narrow = 0, box = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int s = 0; s < steps; ++s) {
+      e.step();
+      contacts += e.counters().contacts + e.counters().wall_contacts;
+      narrow += e.counters().narrow_calls;
+      box += e.counters().box_tests;
+    }
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    rates.push_back(static_cast<double>(e.size()) * steps / wall);
+    contact_rates.push_back(static_cast<double>(contacts) / wall);
+    narrow_rates.push_back(static_cast<double>(narrow) / wall);
+    last = e.counters();
+    last.seconds_integration -= before.seconds_integration;
+    last.seconds_list -= before.seconds_list;
+    last.seconds_pairs -= before.seconds_pairs;
+    last.seconds_particles -= before.seconds_particles;
+    contacts_per_particle = static_cast<double>(contacts) / steps / static_cast<double>(e.size());
+    pairs_per_particle = static_cast<double>(e.counters().pairs) / static_cast<double>(e.size());
+    box_per_particle = static_cast<double>(box) / steps / static_cast<double>(e.size());
+    memory = bytes_per_particle(e);
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  const double total = last.seconds_integration + last.seconds_list + last.seconds_pairs + last.seconds_particles;
+  std::cout << fmt::format(
+      "scene {} ({} particles, settled in {:.3f} s), {} threads, {} steps x {} repeats\n"
+      "  particle-steps/s (median)     {:.4g}\n"
+      "  contact evaluations/s         {:.4g}   ({:.2f} touching contacts per particle, incl. walls)\n"
+      "  narrow-phase solves/s         {:.4g}\n"
+      "  list pairs per particle       {:.2f}; box tests per particle-step {:.2f}\n"
+      "  time shares: pairs (box test + narrow phase + force) {:.1f} %, particle pass (sums, "
+      "walls) {:.1f} %, list rebuilds {:.1f} %, integration {:.1f} %\n"
+      "  memory per particle           {} bytes\n"
+      "  narrow phase: fallbacks {}, failures {} (cumulative in the last repeat)\n",
+      scene, settled.particles.size(), extras["settle_time"], threads, steps, repeats, median(rates),
+      median(contact_rates), contacts_per_particle, median(narrow_rates), pairs_per_particle,
+      box_per_particle, 100.0 * last.seconds_pairs / total, 100.0 * last.seconds_particles / total,
+      100.0 * last.seconds_list / total, 100.0 * last.seconds_integration / total, memory,
+      last.narrow.fallback, last.narrow.failures);
+  return 0;
+}

@@ -1,0 +1,1 @@
+bedsim_add_tests(coupling unit bedsim_dem)

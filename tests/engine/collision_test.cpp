@@ -1,0 +1,200 @@
+// Collisions and rest of super-ellipsoid cylinders (MODEL.md section 2).
+#include <gtest/gtest.h>
+
+#include <omp.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "engine/insertion.hpp"
+#include "scene_support.hpp"
+
+namespace bedsim::dem {
+namespace {
+
+using namespace bedsim::dem::test;
+
+/// Two parallel cylinders (axes along x) approach side on along z without gravity; returns
+/// the normal rebound speed over the approach speed. [in] steps per contact duration.
+double pair_restitution(double e, double k_n, double density, double steps_per_contact) {
+  SceneSpec spec;
+  spec.materials[0].density = density;
+  const ContactLaw l = law(k_n, 0.3 * k_n, e, 0.3);
+  const Shape shape(pin());
+  const double m = density * shape.volume();
+  const double t_c = M_PI / std::sqrt(k_n / (0.5 * m));
+  spec.settings = settings(t_c / steps_per_contact, Vec3::Zero(), l, l, Vec3(-0.02, -0.02, -0.02),
+                           Vec3(0.02, 0.02, 0.02));
+  Engine eng = make_engine(spec);
+  const Quat q = axis_to(Vec3::UnitX());
+  eng.add_particle(0, Vec3(0, 0, -1.1e-3), q, Vec3(0, 0, 0.1), Vec3::Zero(), 300.0);
+  eng.add_particle(0, Vec3(0, 0, 1.1e-3), q, Vec3(0, 0, -0.1), Vec3::Zero(), 300.0);
+  const int steps = static_cast<int>(8.0 * steps_per_contact) + 200;
+  for (int s = 0; s < steps; ++s) eng.step();
+  const auto& v = eng.particles().v;
+  return (v[1].z() - v[0].z()) / 0.2;
+}
+
+/// A cylinder lying flat (axis along x) moves onto the floor at 0.1 m/s without gravity.
+double wall_restitution(double e, double k_n, double density, double steps_per_contact) {
+  SceneSpec spec;
+  spec.materials[0].density = density;
+  const ContactLaw l = law(k_n, 0.3 * k_n, e, 0.3);
+  const Shape shape(pin());
+  const double m = density * shape.volume();
+  const double t_c = M_PI / std::sqrt(k_n / m);
+  spec.walls = {plane(Vec3::Zero(), Vec3::UnitZ())};
+  spec.settings = settings(t_c / steps_per_contact, Vec3::Zero(), l, l, Vec3(-0.02, -0.02, 0),
+                           Vec3(0.02, 0.02, 0.02));
+  Engine eng = make_engine(spec);
+  eng.add_particle(0, Vec3(0, 0, 1.1e-3), axis_to(Vec3::UnitX()), Vec3(0, 0, -0.1), Vec3::Zero(), 300.0);
+  const int steps = static_cast<int>(6.0 * steps_per_contact) + 200;
+  for (int s = 0; s < steps; ++s) eng.step();
+  return eng.particles().v[0].z() / 0.1;
+}
+
+// Scenario: side-on impacts of two cylinders and of a cylinder on a wall rebound with the
+// coefficient of restitution e = 0.9 within 2 % when the contact lasts 20 or more steps. The
+// error at the paper's step ratios (steel: about 16 steps per particle contact and 23 per wall
+// contact; biomass: about 7.6 and 10.7) is printed.
+TEST(Collision, RestitutionOfParticleAndWallImpacts) {
+  for (double steps : {20.0, 40.0}) {
+    EXPECT_NEAR(pair_restitution(0.9, 7000.0, 7874.0, steps), 0.9, 0.02 * 0.9) << steps;
+    EXPECT_NEAR(wall_restitution(0.9, 7000.0, 7874.0, steps), 0.9, 0.02 * 0.9) << steps;
+  }
+  const Shape shape(pin());
+  struct Case { const char* name; double k_n, rho, dt; };
+  for (const Case& c : {Case{"steel (fixed bed)", 7000.0, 7874.0, 2e-5},
+                        Case{"biomass (fluidized bed)", 700.0, 700.0, 4e-5}}) {
+    const double m = c.rho * shape.volume();
+    const double steps_pp = M_PI / std::sqrt(c.k_n / (0.5 * m)) / c.dt;
+    const double steps_pw = M_PI / std::sqrt(c.k_n / m) / c.dt;
+    const double e_pp = pair_restitution(0.9, c.k_n, c.rho, steps_pp);
+    const double e_pw = wall_restitution(0.9, c.k_n, c.rho, steps_pw);
+    std::printf("  %s: %.1f steps per particle contact, e = %.4f (error %+.2f %%); %.1f steps per "
+                "wall contact, e = %.4f (error %+.2f %%)\n",
+                c.name, steps_pp, e_pp, 100.0 * (e_pp / 0.9 - 1.0), steps_pw, e_pw,
+                100.0 * (e_pw / 0.9 - 1.0));
+    EXPECT_NEAR(e_pp, 0.9, 0.1);  // sanity only: the point is the printed error
+  }
+}
+
+// Scenario: eight cylinders fly about in a closed box with e = 1 and no friction or gravity;
+// the total energy (translational and rotational kinetic energy plus the springs' elastic
+// energy) drifts less than 1e-4 relative over 1e5 steps. The step resolves each contact with
+// about 300 steps: velocity Verlet loses O((omega dt)^2) of a particle's energy each time a
+// contact opens or closes (the spring force has a kink at zero overlap), about 1e-4 per impact
+// at 50 steps per contact, so a coarse step would measure that, not the contact model.
+TEST(Collision, ElasticBoxConservesEnergy) {
+  SceneSpec spec;
+  const ContactLaw l = law(7000.0, 2000.0, 1.0, 0.0);
+  const Vec3 lo(0, 0, 0), hi(0.012, 0.012, 0.012);
+  spec.walls = box_walls(lo, hi);
+  spec.settings = settings(1e-6, Vec3::Zero(), l, l, lo, hi);
+  Engine eng = make_engine(spec);
+  InsertionSpec ins;
+  ins.count = 8;
+  ins.lo = lo;
+  ins.hi = hi;
+  ins.seed = 3;
+  insert_particles(eng, ins);
+  // Give them random velocities by re-adding: simplest is a fresh engine with the same poses.
+  Engine moving = make_engine(spec);
+  std::uint64_t state = 12345;
+  auto rnd = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) * 0x1.0p-53 - 0.5;
+  };
+  for (std::size_t i = 0; i < eng.size(); ++i) {
+    moving.add_particle(0, eng.particles().x[i], eng.particles().q[i], Vec3(rnd(), rnd(), rnd()),
+                        Vec3(100 * rnd(), 100 * rnd(), 100 * rnd()), 300.0);
+  }
+  auto energy = [&] { return moving.kinetic_energy() + moving.spring_energy(); };
+  moving.step();
+  const double e0 = energy();
+  double worst = 0.0;
+  std::uint64_t contacts = 0;
+  for (int s = 0; s < 100000; ++s) {
+    moving.step();
+    contacts += moving.counters().contacts + moving.counters().wall_contacts;
+    if (s % 100 == 0) worst = std::max(worst, std::abs(energy() - e0) / e0);
+  }
+  std::printf("  %llu contact-steps, worst relative energy error %.3g\n",
+              static_cast<unsigned long long>(contacts), worst);
+  EXPECT_GT(contacts, 2000u);  // they do collide: several impacts of ~300 steps
+  EXPECT_LT(worst, 1e-4);
+}
+
+// Scenario: a cylinder released tilted 35 degrees from the vertical onto a floor topples and
+// comes to rest lying on its side: its axis within 1 degree of horizontal.
+TEST(Collision, DroppedCylinderEndsLyingOnItsSide) {
+  SceneSpec spec;
+  const ContactLaw l = law(7000.0, 2000.0, 0.9, 0.3);
+  spec.walls = {plane(Vec3::Zero(), Vec3::UnitZ())};
+  spec.settings = settings(2e-5, Vec3(0, 0, -9.81), l, l, Vec3(-0.05, -0.05, 0), Vec3(0.05, 0.05, 0.05));
+  Engine eng = make_engine(spec);
+  const double tilt = 35.0 * M_PI / 180.0;
+  eng.add_particle(0, Vec3(0, 0, 0.006), axis_to(Vec3(std::sin(tilt), 0, std::cos(tilt))),
+                   Vec3::Zero(), Vec3::Zero(), 300.0);
+  for (int s = 0; s < 75000; ++s) eng.step();
+  const Vec3 axis = eng.particles().R[0].col(2);
+  const double from_horizontal = std::asin(std::abs(axis.z())) * 180.0 / M_PI;
+  EXPECT_LT(from_horizontal, 1.0);
+  EXPECT_LT(eng.max_speed(), 1e-3);
+  EXPECT_NEAR(eng.particles().x[0].z(), 1e-3, 2e-5);  // resting on its radius
+}
+
+// Scenario: the same pour with one and with two threads gives bit-identical states (contacts
+// are summed in a fixed order whatever the thread count).
+TEST(Collision, BitIdenticalAcrossThreadCounts) {
+  auto run = [](int threads) {
+    omp_set_num_threads(threads);
+    SceneSpec spec;
+    const ContactLaw l = law(7000.0, 2000.0, 0.9, 0.3);
+    const Vec3 lo(0, 0, 0), hi(0.015, 0.015, 0.04);
+    spec.walls = box_walls(lo, hi);
+    spec.settings = settings(2e-5, Vec3(0, 0, -9.81), l, l, lo, hi);
+    Engine eng = make_engine(spec);
+    InsertionSpec ins;
+    ins.count = 40;
+    ins.lo = lo;
+    ins.hi = hi;
+    ins.seed = 9;
+    insert_particles(eng, ins);
+    for (int s = 0; s < 3000; ++s) eng.step();
+    return eng.particles();
+  };
+  const ParticleArrays a = run(1), b = run(2);
+  omp_set_num_threads(omp_get_num_procs());
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a.x[i], b.x[i]) << i;
+    EXPECT_EQ(a.v[i], b.v[i]) << i;
+    EXPECT_EQ(a.L[i], b.L[i]) << i;
+  }
+}
+
+// Scenario: asking for more particles than a region holds is an error that says so, after a
+// bounded number of attempts: no hang.
+TEST(Insertion, RegionTooSmallIsAClearError) {
+  SceneSpec spec;
+  const ContactLaw l = law(7000.0, 2000.0, 0.9, 0.3);
+  const Vec3 lo(0, 0, 0), hi(0.01, 0.01, 0.01);
+  spec.settings = settings(2e-5, Vec3::Zero(), l, l, lo, hi);
+  Engine eng = make_engine(spec);
+  InsertionSpec ins;
+  ins.count = 500;
+  ins.lo = lo;
+  ins.hi = hi;
+  try {
+    insert_particles(eng, ins);
+    FAIL() << "expected an InsertionError";
+  } catch (const InsertionError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("of 500"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("too small"), std::string::npos) << msg;
+  }
+}
+
+}  // namespace
+}  // namespace bedsim::dem

@@ -1,0 +1,81 @@
+// Test support: small DEM scenes built in code (no case file).
+#pragma once
+
+#include <vector>
+
+#include "engine/engine.hpp"
+
+namespace bedsim::dem::test {
+
+inline Material steel() {
+  Material m;
+  m.name = "steel";
+  m.density = 7874.0;
+  m.youngs_modulus = 194.02e9;
+  m.poisson_ratio = 0.3;
+  m.heat_capacity = 500.0;
+  m.conductivity = 16.3;
+  return m;
+}
+
+/// The paper's cylinder: 2 x 6 mm, s1 = 20, s2 = 2.
+inline ShapeParams pin() { return ShapeParams{1e-3, 1e-3, 3e-3, 20.0, 2.0}; }
+
+inline ContactLaw law(double k_n, double k_t, double e, double mu) {
+  ContactLaw l;
+  l.k_n = k_n;
+  l.k_t = k_t;
+  l.restitution = e;
+  l.friction = mu;
+  l.derive();
+  return l;
+}
+
+inline Wall plane(const Vec3& point, const Vec3& normal, WallThermal thermal = WallThermal::Adiabatic,
+                  double T = 0.0) {
+  Wall w;
+  w.name = "wall";
+  w.kind = Wall::Kind::Plane;
+  w.point = point;
+  w.direction = normal.normalized();
+  w.thermal = thermal;
+  w.temperature = T;
+  return w;
+}
+
+/// Six planes around [lo, hi].
+inline std::vector<Wall> box_walls(const Vec3& lo, const Vec3& hi) {
+  return {plane(lo, Vec3::UnitX()),  plane(hi, -Vec3::UnitX()), plane(lo, Vec3::UnitY()),
+          plane(hi, -Vec3::UnitY()), plane(lo, Vec3::UnitZ()),  plane(hi, -Vec3::UnitZ())};
+}
+
+struct SceneSpec {
+  std::vector<Material> materials = {steel()};
+  ShapeParams shape = pin();
+  std::vector<Wall> walls;
+  DemSettings settings;
+};
+
+inline DemSettings settings(double dt, const Vec3& g, const ContactLaw& pp, const ContactLaw& pw,
+                            const Vec3& lo, const Vec3& hi) {
+  DemSettings s;
+  s.dt = dt;
+  s.gravity = g;
+  s.particle_particle = pp;
+  s.particle_wall = pw;
+  s.domain_lo = lo;
+  s.domain_hi = hi;
+  return s;
+}
+
+inline Engine make_engine(const SceneSpec& spec) {
+  ParticleType t{Shape(spec.shape)};
+  t.name = "p";
+  t.material = 0;
+  return Engine(spec.materials, {t}, spec.walls, spec.settings);
+}
+
+/// Rotation taking the body z axis onto `axis`.
+inline Quat axis_to(const Vec3& axis) { return Quat::FromTwoVectors(Vec3::UnitZ(), axis.normalized()); }
+
+}  // namespace bedsim::dem::test

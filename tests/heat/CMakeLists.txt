@@ -1,0 +1,1 @@
+bedsim_add_tests(heat unit bedsim_dem)
