@@ -1,0 +1,1 @@
+bedsim_add_bench(contact_bench bedsim_dem)

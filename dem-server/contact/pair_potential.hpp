@@ -1,0 +1,59 @@
+// The two potentials of a contact pair expressed in A's body frame: the frame in which every
+// narrow-phase iteration works. A's potential is then evaluated without any transform, B's
+// after one rotation; the warm start is kept in this frame (it moves with A).
+// Internal to the contact room (narrow_phase.cpp, midway_newton.cpp, minimax_fallback.cpp).
+#pragma once
+
+#include "shape/potential.hpp"
+
+namespace bedsim::dem {
+
+/// Potentials and gradients of both particles at one point, A's body frame.
+struct PairEval {
+  double ga = 0.0, gb = 0.0;                          ///< G_A(x), G_B(x), m
+  Vec3 grad_a = Vec3::Zero(), grad_b = Vec3::Zero();  ///< gradients (-), A's frame
+  PotentialCache cache_a{}, cache_b{};                ///< for the Hessians
+};
+
+/// Hessians of both potentials at one point, A's frame (1/m).
+struct PairHessians {
+  Mat3 a = Mat3::Zero(), b = Mat3::Zero();
+};
+
+struct PairPotential {
+  SuperellipsoidPotential a, b;
+  Mat3 rot;  ///< B body -> A body: R_A^T R_B
+  Vec3 pos;  ///< B's centroid in A's body frame, m
+
+  /// The point x (A's frame) in B's body frame.
+  Vec3 to_b(const Vec3& x) const { return rot.transpose() * (x - pos); }
+
+  /// G and grad G of both at x (A's frame, m), and the caches for complete_hessians().
+  void evaluate(const Vec3& x, PairEval& e) const {
+    e.ga = a.value(x, e.grad_a, e.cache_a);
+    Vec3 gb;
+    e.gb = b.value(to_b(x), gb, e.cache_b);
+    e.grad_b.noalias() = rot * gb;
+  }
+
+  /// [out] H: the Hessians at the point evaluate() filled e for.
+  void hessians(const PairEval& e, PairHessians& H) const {
+    a.hessian(e.cache_a, H.a);
+    Mat3 hb;
+    b.hessian(e.cache_b, hb);
+    const Mat3 t = rot * hb;
+    H.b.noalias() = t * rot.transpose();
+  }
+};
+
+/// Distance t >= 0 along the unit direction d from x, a point inside, to the surface G = 0 of
+/// `p` (x, d in p's body frame; 0 when x is not inside). g(t) = G(x + t d) is convex; the first
+/// step solves its quadratic model g0 + s0 t + curv t^2 / 2 (g0 = G(x), s0 = grad G . d,
+/// curv = d^T H d, any estimate >= 0: 0 gives a Newton step), then Newton steps follow, which
+/// from beyond the root descend onto it monotonically and quadratically. Stops when the
+/// predicted error of the next step is below tol (m); where the slope is not positive a
+/// bracketing bisection takes over. Returns t (m).
+double ray_to_surface(const SuperellipsoidPotential& p, const Vec3& x, const Vec3& d, double g0,
+                      double s0, double curv, double tol);
+
+}  // namespace bedsim::dem

@@ -1,0 +1,1 @@
+bedsim_add_tests(dem unit bedsim_dem)
