@@ -64,14 +64,14 @@ int main(int argc, char** argv) {
   if (*check_cmd) return bedsim::orch::check_command(run);
   if (*resume_cmd) return bedsim::orch::resume_command(resume_dir, resume_end, resume_threads);
   if (*plot_cmd) {
-    std::vector<std::string> argv = {"/usr/bin/python3", bedsim::orch::executable_dir() + "/bedsim_plot.py"};
-    argv.insert(argv.end(), plot_dirs.begin(), plot_dirs.end());
+    std::vector<std::string> command = {"/usr/bin/python3", bedsim::orch::executable_dir() + "/bedsim_plot.py"};
+    command.insert(command.end(), plot_dirs.begin(), plot_dirs.end());
     if (!plot_out.empty()) {
-      argv.push_back("--out");
-      argv.push_back(plot_out);
+      command.push_back("--out");
+      command.push_back(plot_out);
     }
     std::vector<char*> args;
-    for (std::string& a : argv) args.push_back(a.data());
+    for (std::string& a : command) args.push_back(a.data());
     args.push_back(nullptr);
     ::execv(args[0], args.data());
     std::cerr << "bedsim plot: cannot run /usr/bin/python3 (install python3-matplotlib: scripts/setup)\n";

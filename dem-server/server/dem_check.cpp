@@ -37,6 +37,7 @@ std::vector<LimitReport> dem_limits(const DemCase& c) {
     LimitReport stab;
     stab.name = fmt::format("dem.dt against the critical step ({}, lightest particle '{}')",
                             p.name, lightest);
+    stab.key = "dem.dt";
     stab.value = dt;
     stab.limit = critical;
     stab.unit = "s";
@@ -48,6 +49,7 @@ std::vector<LimitReport> dem_limits(const DemCase& c) {
     out.push_back(stab);
     LimitReport steps;
     steps.name = fmt::format("steps per {} contact", p.name);
+    steps.key = "dem.dt";
     steps.value = contact_time / dt;
     steps.limit = 10.0;
     steps.unit = "-";
@@ -72,8 +74,9 @@ int check_command(const std::string& case_file, bool json) {
     limits = dem_limits(c);
     for (const LimitReport& l : limits) {
       if (l.hard && l.violated) {
-        errors.push_back(fmt::format("{}: {:.4g} {} exceeds the limit {:.4g} {}: {}", l.name,
-                                     l.value, l.unit, l.limit, l.unit, l.advice));
+        errors.push_back(fmt::format("{}: key '{}': {} of {:.4g} {} exceeds the limit {:.4g} {}: {}",
+                                     case_file, l.key, l.name, l.value, l.unit, l.limit, l.unit,
+                                     l.advice));
       }
     }
     const char* radius[] = {"hertz (Eq. 22, equal-volume spheres, real moduli)",

@@ -13,6 +13,7 @@ namespace bedsim::dem {
 /// limits) and whether it is a hard limit (refused) or advice (warned).
 struct LimitReport {
   std::string name;
+  std::string key;  // the case key the limit is about, e.g. "dem.dt"
   double value = 0.0;
   double limit = 0.0;
   std::string unit;
