@@ -80,6 +80,7 @@ struct Hub::Impl {
   detail::Message routing_id;
   detail::Message payload;
   detail::Message extra;
+  detail::Message frame_out;
   std::string endpoint;
   std::uint64_t sequence = 0;
 
@@ -143,31 +144,25 @@ struct Hub::Impl {
     if (!routing_id.more() || zmq_msg_recv(payload.get(), router.get(), ZMQ_DONTWAIT) < 0) {
       detail::throw_zmq(ErrorKind::Io, "the hub received a routing id without a payload");
     }
-    std::size_t extra_frames = 0;
-    while (payload.more() && zmq_msg_recv(extra.get(), router.get(), ZMQ_DONTWAIT) >= 0) {
-      ++extra_frames;
-      if (!extra.more()) break;
-    }
     const int fd = payload.source_fd();
+    // The frames' concatenation is the message, joined straight into the caller's buffer.
+    if (payload.more()) {
+      detail::receive_rest(router.get(), payload, extra, frame.bytes);
+    } else {
+      frame.bytes.assign(payload.data(), payload.size());
+    }
     drain_events();  // so the bookkeeping is as recent as the message
     const std::string id(routing_id.data(), routing_id.size());
     const pb::Role role = role_from_name(id);
     if (!is_peer_role(role)) {
       throw WireError(ErrorKind::Protocol,
                       "a peer with routing id " + printable(id.data(), id.size()) + " sent " +
-                          std::to_string(payload.size()) + " bytes to the hub at " + endpoint +
+                          std::to_string(frame.bytes.size()) + " bytes to the hub at " + endpoint +
                           ": only 'dem' and 'fluid' connect here; check the peer's "
                           "ZMQ_ROUTING_ID and that nothing else uses this endpoint");
     }
     on_message(role, fd);
-    if (extra_frames > 0) {
-      throw WireError(ErrorKind::Protocol, std::string("the ") + role_name(role) +
-                                               " peer sent a message of " +
-                                               std::to_string(extra_frames + 1) +
-                                               " frames; the protocol sends one frame per message");
-    }
     frame.from = role;
-    frame.bytes.assign(payload.data(), payload.size());
     return true;
   }
 
@@ -222,7 +217,7 @@ struct Hub::Impl {
                           " (it has not said Hello, or its connection closed since): check "
                           "that its process runs and connects to this endpoint");
     }
-    detail::Message body;
+    detail::Outgoing body;
     buffers.build(body, size, std::forward<Fill>(fill));
     const std::size_t id_size = std::strlen(id);
     const auto deadline =
@@ -256,14 +251,20 @@ struct Hub::Impl {
                             std::min(left, std::chrono::milliseconds(options.poll_slice_ms)));
     }
     // Once the routing id is accepted the rest of the message always is.
-    if (zmq_msg_send(body.get(), router.get(), ZMQ_DONTWAIT) < 0) {
-      detail::throw_zmq(ErrorKind::Io, std::string("the hub cannot send to the ") + id + " peer");
+    for (std::size_t i = 0; i < body.frames(); ++i) {
+      body.frame(i, frame_out);
+      const int more = i + 1 < body.frames() ? ZMQ_SNDMORE : 0;
+      if (zmq_msg_send(frame_out.get(), router.get(), more | ZMQ_DONTWAIT) < 0) {
+        detail::throw_zmq(ErrorKind::Io, std::string("the hub cannot send to the ") + id + " peer");
+      }
     }
   }
 };
 
+// The allocator settings come before the context, whose I/O thread takes an arena at its
+// first allocation.
 Hub::Hub(const std::string& endpoint, ChannelOptions options)
-    : impl_(std::make_unique<Impl>(endpoint, options)) {}
+    : impl_((keep_large_message_memory(), std::make_unique<Impl>(endpoint, options))) {}
 
 Hub::~Hub() = default;
 

@@ -42,6 +42,8 @@ struct Peer::Impl {
   detail::Monitor monitor;
   detail::Message in;
   detail::Message extra;
+  detail::Message frame_out;
+  std::string joined;  // a multi-frame message, joined; its capacity is reused
   std::uint64_t sequence = 0;
   bool ever_connected = false;
   // Sticky: messages in flight when the connection dropped are lost, so the exchange cannot
@@ -72,17 +74,8 @@ struct Peer::Impl {
       detail::throw_zmq(ErrorKind::Io, std::string("the ") + role_name(role) +
                                            " peer cannot receive from " + endpoint);
     }
-    std::size_t extra_frames = 0;
-    while (in.more() && zmq_msg_recv(extra.get(), dealer.get(), ZMQ_DONTWAIT) >= 0) {
-      ++extra_frames;
-      if (!extra.more()) break;
-    }
-    if (extra_frames > 0) {
-      throw WireError(ErrorKind::Malformed,
-                      "a message of " + std::to_string(extra_frames + 1) +
-                          " frames came from the hub; the protocol sends one frame per message");
-    }
-    detail::parse_envelope(in.data(), in.size(), envelope);
+    const detail::Bytes bytes = detail::receive_rest(dealer.get(), in, extra, joined);
+    detail::parse_envelope(bytes.data, bytes.size, envelope);
     if (envelope.has_error()) {
       const pb::Error& error = envelope.error();
       throw WireError(ErrorKind::Remote, std::string("the ") + role_name(envelope.sender()) +
@@ -119,12 +112,14 @@ struct Peer::Impl {
     const std::uint64_t next = sequence + 1;
     detail::stamp(envelope, role, to, next);
     const std::size_t size = detail::encoded_size(envelope);
-    detail::Message body;
+    detail::Outgoing body;
     buffers.build(body, size,
                   [&envelope, size](char* out) { detail::encode(envelope, out, size); });
+    body.frame(0, frame_out);
+    const int more = body.frames() > 1 ? ZMQ_SNDMORE : 0;
     const auto deadline =
         std::chrono::steady_clock::now() + std::chrono::milliseconds(options.heartbeat_timeout_ms);
-    while (zmq_msg_send(body.get(), dealer.get(), ZMQ_DONTWAIT) < 0) {
+    while (zmq_msg_send(frame_out.get(), dealer.get(), more | ZMQ_DONTWAIT) < 0) {
       if (zmq_errno() != EAGAIN) {
         detail::throw_zmq(ErrorKind::Io, std::string("the ") + role_name(role) +
                                              " peer cannot send to " + endpoint);
@@ -142,12 +137,22 @@ struct Peer::Impl {
       detail::wait_writable(dealer.get(),
                             std::min(left, std::chrono::milliseconds(options.poll_slice_ms)));
     }
+    // Once the first frame is accepted the rest of the message always is.
+    for (std::size_t i = 1; i < body.frames(); ++i) {
+      body.frame(i, frame_out);
+      const int flags = i + 1 < body.frames() ? ZMQ_SNDMORE : 0;
+      if (zmq_msg_send(frame_out.get(), dealer.get(), flags | ZMQ_DONTWAIT) < 0) {
+        detail::throw_zmq(ErrorKind::Io, std::string("the ") + role_name(role) +
+                                             " peer cannot send to " + endpoint);
+      }
+    }
     sequence = next;
   }
 };
 
+// The allocator settings come before the context, as in Hub::Hub.
 Peer::Peer(const std::string& endpoint, pb::Role role, ChannelOptions options)
-    : impl_(std::make_unique<Impl>(endpoint, role, options)) {}
+    : impl_((keep_large_message_memory(), std::make_unique<Impl>(endpoint, role, options))) {}
 
 Peer::~Peer() = default;
 

@@ -1,6 +1,7 @@
 // Thin RAII over the ZeroMQ C API (see zmq_socket.hpp).
 #include "zmq_socket.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <string>
@@ -125,10 +126,54 @@ void wait_writable(void* socket, std::chrono::milliseconds wait) {
   poll(items, 1, wait);
 }
 
-SendBuffers::Slot* SendBuffers::acquire(std::size_t size) {
+// A persistent buffer and how many of its frames ZeroMQ still holds.
+struct Slot {
+  std::unique_ptr<char[]> data;
+  std::size_t capacity = 0;
+  std::atomic<std::size_t> frames_in_flight{0};
+};
+
+namespace {
+// zmq_free_fn: called by whichever thread drops ZeroMQ's last reference to a frame, usually
+// the I/O thread once the frame is on the socket.
+void release_frame(void* /*data*/, void* hint) {
+  static_cast<Slot*>(hint)->frames_in_flight.fetch_sub(1, std::memory_order_release);
+}
+}  // namespace
+
+Outgoing::~Outgoing() {
+  if (slot_ != nullptr && handed_out_ < frames_) {
+    slot_->frames_in_flight.fetch_sub(frames_ - handed_out_, std::memory_order_release);
+  }
+}
+
+void Outgoing::frame(std::size_t index, Message& frame) {
+  if (slot_ == nullptr) {
+    zmq_msg_move(frame.get(), owned_.get());  // closes the frame's old content
+    ++handed_out_;
+    return;
+  }
+  zmq_msg_close(frame.get());
+  const std::size_t offset = index * kFrameBytes;
+  const std::size_t length = std::min(kFrameBytes, size_ - offset);
+  // Counted as handed out before the call: on failure ZeroMQ does not call the free function,
+  // so release the frame here.
+  ++handed_out_;
+  if (zmq_msg_init_data(frame.get(), const_cast<char*>(data_) + offset, length, &release_frame,
+                        slot_) != 0) {
+    release_frame(nullptr, slot_);
+    zmq_msg_init(frame.get());
+    throw_zmq(ErrorKind::Io, "cannot wrap a frame of " + std::to_string(length) + " bytes");
+  }
+}
+
+SendBuffers::SendBuffers() : slots_(std::make_unique<Slot[]>(kSlots)) {}
+
+Slot* SendBuffers::acquire(std::size_t size) {
   Slot* free_slot = nullptr;
-  for (Slot& slot : slots_) {
-    if (slot.in_flight.load(std::memory_order_acquire)) continue;
+  for (std::size_t i = 0; i < kSlots; ++i) {
+    Slot& slot = slots_[i];
+    if (slot.frames_in_flight.load(std::memory_order_acquire) != 0) continue;
     if (slot.capacity >= size) return &slot;
     if (free_slot == nullptr) free_slot = &slot;
   }
@@ -141,19 +186,26 @@ SendBuffers::Slot* SendBuffers::acquire(std::size_t size) {
   return free_slot;
 }
 
-void SendBuffers::attach(Message& message, Slot& slot, std::size_t size) {
-  slot.in_flight.store(true, std::memory_order_relaxed);
-  zmq_msg_close(message.get());
-  if (zmq_msg_init_data(message.get(), slot.data.get(), size, &SendBuffers::release, &slot) != 0) {
-    slot.in_flight.store(false, std::memory_order_relaxed);
-    zmq_msg_init(message.get());
-    throw_zmq(ErrorKind::Io, "cannot wrap a send buffer of " + std::to_string(size) + " bytes");
-  }
+char* SendBuffers::slot_data(Slot& slot) {
+  return slot.data.get();
 }
 
-void SendBuffers::release(void* /*data*/, void* hint) {
-  // Called by whichever thread drops ZeroMQ's last reference, usually the I/O thread.
-  static_cast<Slot*>(hint)->in_flight.store(false, std::memory_order_release);
+void SendBuffers::mark_in_flight(Slot& slot, std::size_t frames) {
+  slot.frames_in_flight.store(frames, std::memory_order_relaxed);
+}
+
+SendBuffers::~SendBuffers() = default;
+
+Bytes receive_rest(void* socket, Message& first, Message& scratch, std::string& joined) {
+  if (!first.more()) return {first.data(), first.size()};
+  joined.assign(first.data(), first.size());
+  do {
+    if (zmq_msg_recv(scratch.get(), socket, ZMQ_DONTWAIT) < 0) {
+      throw_zmq(ErrorKind::Io, "a multipart message arrived incomplete");
+    }
+    joined.append(scratch.data(), scratch.size());
+  } while (scratch.more());
+  return {joined.data(), joined.size()};
 }
 
 std::chrono::milliseconds remaining(std::chrono::steady_clock::time_point deadline) {

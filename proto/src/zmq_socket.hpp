@@ -47,6 +47,8 @@ class Socket {
   void* socket_;
 };
 
+struct Slot;
+
 /// One zmq_msg_t, closed on destruction; receives reuse it.
 class Message {
  public:
@@ -96,44 +98,87 @@ void wait_readable(void* socket, void* monitor, std::chrono::milliseconds wait);
 /// Waits until `socket` can take a message, for at most `wait`.
 void wait_writable(void* socket, std::chrono::milliseconds wait);
 
+/// A message travels as one or more frames of at most kFrameBytes: ZeroMQ allocates every
+/// incoming frame with malloc, and a frame above glibc's largest mmap threshold (32 MiB) would
+/// be a fresh mmap() whose pages are faulted in again on every step (DESIGN.md; measured in
+/// docs/performance.md). The frames' concatenation is the serialized envelope.
+inline constexpr std::size_t kFrameBytes = std::size_t{8} << 20;
+
+/// One outgoing message: a persistent buffer (or, when every buffer is in flight, one
+/// ZeroMQ-owned frame) handed to ZeroMQ frame by frame without a copy. Frames never handed
+/// out are released on destruction, so a failed send frees its buffer.
+class Outgoing {
+ public:
+  Outgoing() = default;
+  ~Outgoing();
+  Outgoing(const Outgoing&) = delete;
+  Outgoing& operator=(const Outgoing&) = delete;
+
+  std::size_t frames() const { return frames_; }
+  /// Initialises `frame` with frame `index` (0, 1, ... in order, each once); ZMQ_SNDMORE
+  /// is needed while index + 1 < frames().
+  void frame(std::size_t index, Message& frame);
+
+ private:
+  friend class SendBuffers;
+  Slot* slot_ = nullptr;
+  const char* data_ = nullptr;
+  std::size_t size_ = 0;
+  std::size_t frames_ = 0;
+  std::size_t handed_out_ = 0;
+  Message owned_;  // the single frame when no persistent buffer was free
+};
+
 /// Persistent send buffers: a message is serialized into one and handed to ZeroMQ without a
-/// copy (zmq_msg_init_data); ZeroMQ's I/O thread hands it back when the bytes are on the
-/// socket. In a lockstep exchange one or two are in use, so a step allocates nothing and no
-/// page of a tens-of-MB message is faulted in again (DESIGN.md: glibc's mmap threshold).
-/// When every buffer is still in flight the frame falls back to a ZeroMQ-owned allocation.
+/// copy (zmq_msg_init_data); ZeroMQ's I/O thread hands each frame back when its bytes are on
+/// the socket. In a lockstep exchange one or two are in use, so a step allocates nothing.
 /// Must outlive the context whose sockets send them (declare it first).
 class SendBuffers {
  public:
-  /// Initialises `message` with `size` bytes written by `fill(char*)`.
+  SendBuffers();
+  ~SendBuffers();
+  SendBuffers(const SendBuffers&) = delete;
+  SendBuffers& operator=(const SendBuffers&) = delete;
+
+  /// Prepares `out` with `size` bytes written by `fill(char*)`.
   template <typename Fill>
-  void build(Message& message, std::size_t size, Fill&& fill) {
+  void build(Outgoing& out, std::size_t size, Fill&& fill) {
+    out.size_ = size;
     Slot* slot = size > 0 ? acquire(size) : nullptr;
     if (slot == nullptr) {
-      zmq_msg_close(message.get());
-      if (zmq_msg_init_size(message.get(), size) != 0) {
+      zmq_msg_close(out.owned_.get());
+      if (zmq_msg_init_size(out.owned_.get(), size) != 0) {
         throw_zmq(ErrorKind::Io, "cannot allocate a message of " + std::to_string(size) + " bytes");
       }
-      if (size > 0) fill(static_cast<char*>(zmq_msg_data(message.get())));
+      if (size > 0) fill(static_cast<char*>(zmq_msg_data(out.owned_.get())));
+      out.frames_ = 1;
       return;
     }
-    fill(slot->data.get());
-    attach(message, *slot, size);
+    fill(slot_data(*slot));
+    out.frames_ = (size + kFrameBytes - 1) / kFrameBytes;
+    out.data_ = slot_data(*slot);
+    out.slot_ = slot;
+    mark_in_flight(*slot, out.frames_);
   }
 
  private:
-  struct Slot {
-    std::unique_ptr<char[]> data;
-    std::size_t capacity = 0;
-    std::atomic<bool> in_flight{false};
-  };
   static constexpr std::size_t kSlots = 4;
+  Slot* acquire(std::size_t size);  // a buffer with no frame in flight, grown to `size`
+  static char* slot_data(Slot& slot);
+  static void mark_in_flight(Slot& slot, std::size_t frames);
 
-  Slot* acquire(std::size_t size);
-  void attach(Message& message, Slot& slot, std::size_t size);
-  static void release(void* data, void* hint);
-
-  std::array<Slot, kSlots> slots_;
+  std::unique_ptr<Slot[]> slots_;
 };
+
+/// Receives the frames that follow `first` (already received) of one message. Returns the
+/// message's bytes: `first`'s own when it is the only frame (no copy), else all frames joined
+/// into `joined`, whose capacity is reused. A multipart message arrives whole, so this never
+/// waits.
+struct Bytes {
+  const char* data;
+  std::size_t size;
+};
+Bytes receive_rest(void* socket, Message& first, Message& scratch, std::string& joined);
 
 /// Milliseconds left until `deadline`, at least 0.
 std::chrono::milliseconds remaining(std::chrono::steady_clock::time_point deadline);

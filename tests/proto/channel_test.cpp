@@ -136,6 +136,30 @@ TEST_F(Channel, BackToBackSendsStayIntact) {
   }
 }
 
+// Scenario: the DEM sends ten steps before the hub exists; ZeroMQ holds them all, so the
+// persistent send buffers run out and the later steps go in ZeroMQ-owned frames. Once the hub
+// binds, all ten arrive intact and in order.
+TEST_F(Channel, StepsQueuedBeforeTheHubBindsArriveIntact) {
+  Peer dem(endpoint, pb::ROLE_DEM);
+  testing::Random rng(34);
+  std::vector<testing::StepToFluid> steps;
+  pb::Envelope out;
+  for (int i = 0; i < 10; ++i) {
+    steps.push_back(testing::StepToFluid::random(rng, 1000 + 10 * i, true));
+    steps.back().fill(*out.mutable_particle_to_fluid());
+    dem.send(out, pb::ROLE_ORCHESTRATOR);
+  }
+  Hub hub(endpoint);
+  Frame frame;
+  pb::Envelope in;
+  for (int i = 0; i < 10; ++i) {
+    hub.receive(frame, kPatience);
+    parse_envelope(frame.bytes, in);
+    EXPECT_EQ(in.sequence(), static_cast<std::uint64_t>(i + 1));
+    steps[static_cast<std::size_t>(i)].expect_in(in.particle_to_fluid());
+  }
+}
+
 // Scenario: with nothing to receive, both ends give up at their deadline, not earlier and
 // not much later (one poll slice plus scheduling).
 TEST_F(Channel, ReceiveHonoursDeadline) {
@@ -281,9 +305,10 @@ class RawSocket {
   void* socket_;
 };
 
-// Scenario: a DEALER with a foreign routing id, and a "dem" that sends two frames, reach the
-// hub: Protocol errors naming them; the hub goes on serving a proper peer afterwards.
-TEST_F(Channel, ForeignOrMultipartPeerIsProtocol) {
+// Scenario: a DEALER with a foreign routing id reaches the hub: Protocol naming it; then a
+// "dem" sends a valid Hello split over three frames at arbitrary points, which the hub joins
+// (frames carry chunks of one message); the hub goes on serving a proper peer afterwards.
+TEST_F(Channel, ForeignPeerIsProtocolAndFramesAreJoined) {
   Hub hub(endpoint);
   RawSocket stranger(ZMQ_DEALER);
   ASSERT_EQ(zmq_setsockopt(stranger.get(), ZMQ_ROUTING_ID, "xyz", 3), 0);
@@ -293,21 +318,48 @@ TEST_F(Channel, ForeignOrMultipartPeerIsProtocol) {
   EXPECT_EQ(error_of([&] { hub.receive(kPatience); }, &message), ErrorKind::Protocol);
   EXPECT_NE(message.find("'xyz'"), std::string::npos) << message;
 
-  RawSocket two_frames(ZMQ_DEALER);
-  ASSERT_EQ(zmq_setsockopt(two_frames.get(), ZMQ_ROUTING_ID, "dem", 3), 0);
-  ASSERT_EQ(zmq_connect(two_frames.get(), endpoint.c_str()), 0);
-  two_frames.send("", true);
-  two_frames.send("payload");
-  EXPECT_EQ(error_of([&] { hub.receive(kPatience); }, &message), ErrorKind::Protocol);
-  EXPECT_NE(message.find("2 frames"), std::string::npos) << message;
+  pb::Envelope hello;
+  testing::stamp_header(hello, pb::ROLE_DEM, pb::ROLE_ORCHESTRATOR, 1);
+  fill_hello(*hello.mutable_hello(), pb::ROLE_DEM, "raw", "case");
+  const std::string bytes = testing::serialize(hello);
+  RawSocket chunked(ZMQ_DEALER);
+  ASSERT_EQ(zmq_setsockopt(chunked.get(), ZMQ_ROUTING_ID, "dem", 3), 0);
+  ASSERT_EQ(zmq_connect(chunked.get(), endpoint.c_str()), 0);
+  chunked.send(bytes.substr(0, 3), true);
+  chunked.send(bytes.substr(3, 20), true);
+  chunked.send(bytes.substr(23));
+  const Frame frame = hub.receive(kPatience);
+  EXPECT_EQ(frame.from, pb::ROLE_DEM);
+  EXPECT_EQ(frame.bytes, bytes);
 
   Peer fluid(endpoint, pb::ROLE_FLUID);
   send_hello(fluid);
   EXPECT_EQ(hub.receive(kPatience).from, pb::ROLE_FLUID);
 }
 
-// Scenario: a fake hub (a raw ROUTER) sends a peer garbage, a message from protocol 2 and a
-// two-frame message: Malformed, VersionMismatch, Malformed; then a valid one is received.
+// Scenario: a 150,000-cell step (12 MB, two frames of at most 8 MiB) from the DEM to the hub
+// and back: joined and parsed exactly at both ends.
+TEST_F(Channel, LargeMessageSpansFrames) {
+  Hub hub(endpoint);
+  Peer dem(endpoint, pb::ROLE_DEM);
+  testing::Random rng(33);
+  const testing::StepToFluid step = testing::StepToFluid::random(rng, 150000, true);
+  pb::Envelope out, in;
+  step.fill(*out.mutable_particle_to_fluid());
+  dem.send(out, pb::ROLE_ORCHESTRATOR);
+  EXPECT_GT(out.ByteSizeLong(), std::size_t{8} << 20);
+  Frame frame;
+  hub.receive(frame, kPatience);
+  parse_envelope(frame.bytes, in);
+  step.expect_in(in.particle_to_fluid());
+  hub.send_bytes(pb::ROLE_DEM, frame.bytes);
+  dem.receive(in, kPatience);
+  step.expect_in(in.particle_to_fluid());
+}
+
+// Scenario: a fake hub (a raw ROUTER) sends a peer garbage, a message from protocol 2 and
+// garbage in two frames: Malformed, VersionMismatch, Malformed; then a valid message split
+// over two frames is received.
 TEST_F(Channel, PeerRefusesBadMessagesFromHub) {
   RawSocket fake_hub(ZMQ_ROUTER);
   ASSERT_EQ(zmq_bind(fake_hub.get(), endpoint.c_str()), 0);
@@ -336,8 +388,10 @@ TEST_F(Channel, PeerRefusesBadMessagesFromHub) {
 
   future.set_protocol_version(kProtocolVersion);
   future.mutable_ack()->set_what("fine");
+  const std::string valid = testing::serialize(future);
   fake_hub.send("dem", true);
-  fake_hub.send(testing::serialize(future));
+  fake_hub.send(valid.substr(0, 5), true);
+  fake_hub.send(valid.substr(5));
   dem.receive(e, kPatience);
   EXPECT_EQ(e.ack().what(), "fine");
 }

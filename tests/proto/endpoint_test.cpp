@@ -1,6 +1,5 @@
 // Endpoints: ipc sockets only in private directories and within the sun_path limit; tcp on
 // loopback with port 0 resolved to a real port by the hub.
-#include <regex>
 #include <string>
 #include <sys/stat.h>
 
@@ -85,10 +84,13 @@ TEST(Endpoint, TcpPortZeroResolved) {
   EXPECT_THROW(tcp_endpoint("", 1), WireError);
 
   Hub hub(tcp_endpoint());
-  std::smatch match;
   const std::string bound = hub.endpoint();
-  ASSERT_TRUE(std::regex_match(bound, match, std::regex(R"(tcp://127\.0\.0\.1:(\d+))"))) << bound;
-  const int port = std::stoi(match[1]);
+  const std::string prefix = "tcp://127.0.0.1:";
+  ASSERT_EQ(bound.compare(0, prefix.size(), prefix), 0) << bound;
+  const std::string digits = bound.substr(prefix.size());
+  ASSERT_FALSE(digits.empty()) << bound;
+  ASSERT_EQ(digits.find_first_not_of("0123456789"), std::string::npos) << bound;
+  const int port = std::stoi(digits);
   EXPECT_GT(port, 0);
   EXPECT_LE(port, 65535);
 

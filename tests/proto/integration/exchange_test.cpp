@@ -139,10 +139,22 @@ TEST(Forward, DemAndFluidThroughHubRecordedAsBytes) {
   EXPECT_EQ(forwarded.size(), 600u);
   stop(hub, pb::ROLE_DEM);
   stop(hub, pb::ROLE_FLUID);
+  // Each peer answers STOP with an Ack and exits; the first to exit may be reported gone
+  // before the other's Ack arrives, which is no failure once it has acknowledged.
+  std::vector<pb::Role> acknowledged;
   pb::Envelope ack;
-  for (int i = 0; i < 2; ++i) {
-    parse_envelope(hub.receive(kPatience).bytes, ack);
-    EXPECT_TRUE(ack.has_ack());
+  while (acknowledged.size() < 2) {
+    try {
+      const Frame frame = hub.receive(kPatience);
+      parse_envelope(frame.bytes, ack);
+      EXPECT_TRUE(ack.has_ack()) << payload_name(ack);
+      acknowledged.push_back(frame.from);
+    } catch (const WireError& error) {
+      ASSERT_EQ(error.kind(), ErrorKind::PeerGone) << error.what();
+      ASSERT_EQ(acknowledged.size(), 1u) << error.what();
+      EXPECT_NE(std::string(error.what()).find(role_name(acknowledged[0])), std::string::npos)
+          << error.what();
+    }
   }
   EXPECT_EQ(dem.wait(kPatience), 0);
   EXPECT_EQ(fluid.wait(kPatience), 0);

@@ -102,6 +102,17 @@ class Peer {
   std::unique_ptr<Impl> impl_;
 };
 
+/// Makes glibc keep the memory of large messages, process-wide, once: blocks up to 32 MiB
+/// come from the heap rather than fresh mmap()s, freed memory stays with the process instead
+/// of going back to the kernel, and all threads share one arena (so that the heaps ZeroMQ's
+/// I/O thread fills with incoming frames are not unmapped when they fall empty). Without it
+/// every step of a large exchange faults its pages in again (DESIGN.md; on the project's
+/// virtual machines a page fault costs about 28 us, so 80 MB take 0.6 s; docs/performance.md).
+/// Messages travel in frames below 32 MiB for the same reason. Hub and Peer call it before
+/// they create their ZeroMQ context; a program that starts threads of its own before that
+/// should call it first. The cost: the process's resident memory stays at its peak.
+void keep_large_message_memory();
+
 /// Parses bytes into `envelope` (cleared first); throws Malformed or VersionMismatch.
 void parse_envelope(const std::string& bytes, pb::Envelope& envelope);
 

@@ -1,0 +1,396 @@
+// Transport benchmark of the wire (docs/performance.md, "Transport"). One coupling-step
+// message, a ParticleToFluid with every array filled (10 doubles per cell, about 80 bytes
+// per cell), for 1e3 to 1e6 cells, over ipc and tcp loopback, beside the floors it is judged
+// against, all in one run:
+//   Memcpy            a plain memcpy of the serialized bytes
+//   Encode / Decode   Protobuf serialization into a reused buffer / parse into a reused envelope
+//   RawZmq            the same number of bytes bounced over a bare DEALER/ROUTER pair
+//   Floor8            an 8-byte bare DEALER/ROUTER round trip
+//   Step              the wire's round trip: the Peer (this thread) encodes and sends, the Hub
+//                     (a thread) receives, decodes, re-encodes and sends back, the Peer
+//                     receives and decodes: twice encode + send + receive + decode
+//   Forward           the real topology: DEM Peer -> Hub (forwards bytes) -> fluid Peer
+//                     (decodes, re-encodes) -> Hub -> DEM Peer: the hub's extra hop
+// bytes_per_second counts the payload bytes moved (both directions for the round trips).
+// Run: build/bin/wire_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+#include <atomic>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <random>
+#include <stdlib.h>
+#include <string>
+#include <sys/resource.h>
+#include <thread>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+#include <zmq.h>
+
+#include "bedsim/wire/channel.hpp"
+#include "bedsim/wire/message.hpp"
+
+namespace {
+
+using namespace bedsim::wire;
+using std::chrono::milliseconds;
+
+constexpr milliseconds kDeadline(30000);
+
+// A private run directory for the ipc sockets, removed at exit.
+const std::string& run_dir() {
+  static const std::string dir = [] {
+    char pattern[] = "/tmp/bedsim-bench-XXXXXX";
+    const char* made = ::mkdtemp(pattern);
+    if (made == nullptr) std::abort();
+    return std::string(made);
+  }();
+  return dir;
+}
+struct RunDirCleanup {
+  ~RunDirCleanup() {
+    std::error_code ignored;
+    std::filesystem::remove_all(run_dir(), ignored);
+  }
+} cleanup;
+
+// A fresh endpoint per benchmark run: transport 0 = ipc, 1 = tcp (port 0).
+std::string endpoint(int transport) {
+  static int counter = 0;
+  return transport == 0 ? ipc_endpoint(run_dir(), "b" + std::to_string(counter++)) : tcp_endpoint();
+}
+
+const char* transport_name(int transport) {
+  return transport == 0 ? "ipc" : "tcp";
+}
+
+// Minor page faults of the whole process so far: a step that allocates fresh memory faults
+// its pages in (about 28 us each on the project's virtual machines).
+long page_faults() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_minflt;
+}
+
+void report_faults(benchmark::State& state, long before) {
+  state.counters["faults_per_iter"] =
+      static_cast<double>(page_faults() - before) / static_cast<double>(state.iterations());
+}
+
+// A step message for n cells with every array filled with values in [0, 1).
+void fill_step(pb::Envelope& e, std::size_t n) {
+  std::mt19937_64 engine(n);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  pb::ParticleToFluid& m = *e.mutable_particle_to_fluid();
+  const auto fill = [&](google::protobuf::RepeatedField<double>* f, std::size_t count) {
+    f->Resize(static_cast<int>(count), 0.0);
+    for (double& v : *f) v = u(engine);
+  };
+  m.set_step(1);
+  m.set_time(1e-4);
+  fill(m.mutable_voidage(), n);
+  fill(m.mutable_drag_coefficient(), n);
+  fill(m.mutable_drag_coefficient_velocity(), 3 * n);
+  fill(m.mutable_explicit_force(), 3 * n);
+  fill(m.mutable_heat_coefficient(), n);
+  fill(m.mutable_heat_coefficient_temperature(), n);
+  (*m.mutable_diagnostics())["particles"] = 3000;
+}
+
+std::size_t step_bytes(std::size_t n) {
+  pb::Envelope e;
+  fill_step(e, n);
+  e.set_protocol_version(kProtocolVersion);
+  e.set_sequence(1);
+  e.set_sender(pb::ROLE_DEM);
+  e.set_receiver(pb::ROLE_FLUID);
+  return e.ByteSizeLong();
+}
+
+void say_hello(Peer& peer) {
+  pb::Envelope hello;
+  fill_hello(*hello.mutable_hello(), peer.role(), "wire_bench", "");
+  peer.send(hello, pb::ROLE_ORCHESTRATOR);
+}
+
+// ---------------------------------------------------------------------------------------------
+
+void BM_Memcpy(benchmark::State& state) {
+  const std::size_t size = step_bytes(static_cast<std::size_t>(state.range(0)));
+  std::vector<char> from(size, 1), to(size, 0);
+  std::memcpy(to.data(), from.data(), size);  // warm-up: pages faulted in
+  for (auto _ : state) {
+    std::memcpy(to.data(), from.data(), size);
+    benchmark::DoNotOptimize(to.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * size));
+  state.counters["msg_bytes"] = static_cast<double>(size);
+}
+
+void BM_Encode(benchmark::State& state) {
+  pb::Envelope e;
+  fill_step(e, static_cast<std::size_t>(state.range(0)));
+  e.set_protocol_version(kProtocolVersion);
+  std::vector<char> buffer(e.ByteSizeLong());
+  e.SerializeWithCachedSizesToArray(reinterpret_cast<std::uint8_t*>(buffer.data()));  // warm-up
+  for (auto _ : state) {
+    const std::size_t size = e.ByteSizeLong();
+    e.SerializeWithCachedSizesToArray(reinterpret_cast<std::uint8_t*>(buffer.data()));
+    benchmark::DoNotOptimize(size);
+    benchmark::ClobberMemory();
+  }
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * buffer.size()));
+}
+
+void BM_Decode(benchmark::State& state) {
+  pb::Envelope e;
+  fill_step(e, static_cast<std::size_t>(state.range(0)));
+  e.set_protocol_version(kProtocolVersion);
+  const std::string bytes = e.SerializeAsString();
+  pb::Envelope reused;
+  parse_envelope(bytes, reused);  // warm-up: the arrays reach their capacity
+  for (auto _ : state) {
+    parse_envelope(bytes, reused);
+    benchmark::DoNotOptimize(reused.particle_to_fluid().voidage().data());
+  }
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * bytes.size()));
+}
+
+// Decoding into a new envelope every step: what reuse saves (each step allocates its arrays
+// afresh, so this one has no warm-up to hide that).
+void BM_DecodeFresh(benchmark::State& state) {
+  pb::Envelope e;
+  fill_step(e, static_cast<std::size_t>(state.range(0)));
+  e.set_protocol_version(kProtocolVersion);
+  const std::string bytes = e.SerializeAsString();
+  for (auto _ : state) {
+    pb::Envelope fresh;
+    parse_envelope(bytes, fresh);
+    benchmark::DoNotOptimize(fresh.particle_to_fluid().voidage().data());
+  }
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * bytes.size()));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bare ZeroMQ: a DEALER bouncing `size` bytes off a ROUTER that echoes them in a thread.
+
+void BM_RawZmq(benchmark::State& state, bool floor8) {
+  const int transport = static_cast<int>(state.range(0));
+  const std::size_t size = floor8 ? 8 : step_bytes(static_cast<std::size_t>(state.range(1)));
+  void* context = zmq_ctx_new();
+  void* router = zmq_socket(context, ZMQ_ROUTER);
+  void* dealer = zmq_socket(context, ZMQ_DEALER);
+  int linger = 0;
+  zmq_setsockopt(router, ZMQ_LINGER, &linger, sizeof linger);
+  zmq_setsockopt(dealer, ZMQ_LINGER, &linger, sizeof linger);
+  std::string bind = endpoint(transport);
+  zmq_bind(router, bind.c_str());
+  char bound[256];
+  std::size_t bound_size = sizeof bound;
+  zmq_getsockopt(router, ZMQ_LAST_ENDPOINT, bound, &bound_size);
+  zmq_connect(dealer, bound);
+  std::atomic<bool> stop{false};
+  std::thread echo([&] {
+    zmq_msg_t id, body;
+    zmq_msg_init(&id);
+    zmq_msg_init(&body);
+    int timeout = 100;
+    zmq_setsockopt(router, ZMQ_RCVTIMEO, &timeout, sizeof timeout);
+    while (!stop.load()) {
+      if (zmq_msg_recv(&id, router, 0) < 0) continue;
+      zmq_msg_recv(&body, router, 0);
+      zmq_msg_send(&id, router, ZMQ_SNDMORE);
+      zmq_msg_send(&body, router, 0);
+    }
+    zmq_msg_close(&id);
+    zmq_msg_close(&body);
+  });
+  std::vector<char> payload(size, 7);
+  zmq_msg_t reply;
+  zmq_msg_init(&reply);
+  for (int warm_up = 0; warm_up < 3; ++warm_up) {
+    zmq_send(dealer, payload.data(), size, 0);
+    zmq_msg_recv(&reply, dealer, 0);
+  }
+  const long faults = page_faults();
+  for (auto _ : state) {
+    zmq_send(dealer, payload.data(), size, 0);
+    zmq_msg_recv(&reply, dealer, 0);
+  }
+  report_faults(state, faults);
+  stop = true;
+  echo.join();
+  zmq_msg_close(&reply);
+  zmq_close(dealer);
+  zmq_close(router);
+  zmq_ctx_term(context);
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * 2 * size));
+  state.SetLabel(transport_name(transport));
+}
+
+void BM_Floor8(benchmark::State& state) {
+  BM_RawZmq(state, true);
+}
+void BM_RawZmqStep(benchmark::State& state) {
+  BM_RawZmq(state, false);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The wire: Hub in a thread, Peer in the benchmark's thread.
+
+// The hub's side of Step: receive, decode, re-encode, send back, until told to stop.
+void hub_echo(Hub& hub, std::atomic<bool>& stop) {
+  Frame frame;
+  pb::Envelope e;
+  while (!stop.load()) {
+    try {
+      hub.receive(frame, milliseconds(100));
+    } catch (const WireError& error) {
+      if (error.kind() == ErrorKind::Timeout) continue;
+      throw;
+    }
+    parse_envelope(frame.bytes, e);
+    hub.send(frame.from, e);
+  }
+}
+
+void BM_Step(benchmark::State& state) {
+  const int transport = static_cast<int>(state.range(0));
+  const auto cells = static_cast<std::size_t>(state.range(1));
+  Hub hub(endpoint(transport));
+  Peer dem(hub.endpoint(), pb::ROLE_DEM);
+  say_hello(dem);
+  hub.receive(kDeadline);
+  std::atomic<bool> stop{false};
+  std::thread hub_thread([&] { hub_echo(hub, stop); });
+  pb::Envelope out, in;
+  fill_step(out, cells);
+  for (int warm_up = 0; warm_up < 3; ++warm_up) {
+    dem.send(out, pb::ROLE_ORCHESTRATOR);
+    dem.receive(in, kDeadline);
+  }
+  const long faults = page_faults();
+  for (auto _ : state) {
+    dem.send(out, pb::ROLE_ORCHESTRATOR);
+    dem.receive(in, kDeadline);
+  }
+  report_faults(state, faults);
+  stop = true;
+  hub_thread.join();
+  const std::size_t size = out.ByteSizeLong();
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * 2 * size));
+  state.counters["msg_bytes"] = static_cast<double>(size);
+  state.SetLabel(transport_name(transport));
+}
+
+// Small-message round trip through the wire (an Ack each way): its overhead over Floor8.
+void BM_StepSmall(benchmark::State& state) {
+  const int transport = static_cast<int>(state.range(0));
+  Hub hub(endpoint(transport));
+  Peer dem(hub.endpoint(), pb::ROLE_DEM);
+  say_hello(dem);
+  hub.receive(kDeadline);
+  std::atomic<bool> stop{false};
+  std::thread hub_thread([&] { hub_echo(hub, stop); });
+  pb::Envelope out, in;
+  out.mutable_ack()->set_of_sequence(1);
+  dem.send(out, pb::ROLE_ORCHESTRATOR);
+  dem.receive(in, kDeadline);
+  for (auto _ : state) {
+    dem.send(out, pb::ROLE_ORCHESTRATOR);
+    dem.receive(in, kDeadline);
+  }
+  stop = true;
+  hub_thread.join();
+  state.SetLabel(transport_name(transport));
+}
+
+// DEM -> hub -> fluid -> hub -> DEM, with the hub forwarding bytes (its real job).
+void BM_Forward(benchmark::State& state) {
+  const int transport = static_cast<int>(state.range(0));
+  const auto cells = static_cast<std::size_t>(state.range(1));
+  Hub hub(endpoint(transport));
+  Peer dem(hub.endpoint(), pb::ROLE_DEM);
+  Peer fluid(hub.endpoint(), pb::ROLE_FLUID);
+  say_hello(dem);
+  say_hello(fluid);
+  hub.receive(kDeadline);
+  hub.receive(kDeadline);
+  std::atomic<bool> stop{false};
+  std::thread hub_thread([&] {
+    Frame frame;
+    while (!stop.load()) {
+      try {
+        hub.receive(frame, milliseconds(100));
+      } catch (const WireError& error) {
+        if (error.kind() == ErrorKind::Timeout) continue;
+        throw;
+      }
+      hub.send_bytes(frame.from == pb::ROLE_DEM ? pb::ROLE_FLUID : pb::ROLE_DEM, frame.bytes);
+    }
+  });
+  std::thread fluid_thread([&] {
+    pb::Envelope e;
+    while (!stop.load()) {
+      try {
+        fluid.receive(e, milliseconds(100));
+      } catch (const WireError& error) {
+        if (error.kind() == ErrorKind::Timeout) continue;
+        throw;
+      }
+      fluid.send(e, pb::ROLE_DEM);
+    }
+  });
+  pb::Envelope out, in;
+  fill_step(out, cells);
+  for (int warm_up = 0; warm_up < 3; ++warm_up) {
+    dem.send(out, pb::ROLE_FLUID);
+    dem.receive(in, kDeadline);
+  }
+  const long faults = page_faults();
+  for (auto _ : state) {
+    dem.send(out, pb::ROLE_FLUID);
+    dem.receive(in, kDeadline);
+  }
+  report_faults(state, faults);
+  stop = true;
+  hub_thread.join();
+  fluid_thread.join();
+  const std::size_t size = out.ByteSizeLong();
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * 2 * size));
+  state.counters["msg_bytes"] = static_cast<double>(size);
+  state.SetLabel(transport_name(transport));
+}
+
+void cells_args(benchmark::internal::Benchmark* b) {
+  for (std::int64_t cells : {1000, 10000, 100000, 1000000}) b->Arg(cells);
+}
+void transport_cells_args(benchmark::internal::Benchmark* b) {
+  for (std::int64_t transport : {0, 1}) {
+    for (std::int64_t cells : {1000, 10000, 100000, 1000000}) b->Args({transport, cells});
+  }
+}
+
+BENCHMARK(BM_Memcpy)->Apply(cells_args)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Encode)->Apply(cells_args)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Decode)->Apply(cells_args)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_DecodeFresh)->Apply(cells_args)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Floor8)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_StepSmall)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_RawZmqStep)->Apply(transport_cells_args)->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Step)->Apply(transport_cells_args)->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Forward)->Apply(transport_cells_args)->UseRealTime()->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+// The allocator settings that Hub and Peer apply, applied first so that the bare-ZeroMQ floors
+// run under the same ones.
+int main(int argc, char** argv) {
+  keep_large_message_memory();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
