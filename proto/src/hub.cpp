@@ -7,7 +7,6 @@
 #include <deque>
 #include <string>
 #include <sys/stat.h>
-#include <vector>
 
 #include <zmq.h>
 
@@ -91,19 +90,32 @@ struct Hub::Impl {
     int fd = -1;
   };
   std::array<PeerState, 4> peers{};  // indexed by pb::Role
-  std::deque<int> closed_fds;        // closed connections not (yet) tied to a peer
-  std::deque<pb::Role> gone;         // disconnects that receive() has not reported yet
-  static constexpr std::size_t kClosedFdsKept = 64;
+  // Connections that closed, by descriptor, until a new connection reuses it: messages read
+  // after the close (queued before it) must not make their peer look connected again.
+  struct Closed {
+    int fd;
+    bool reported;  // its peer's loss is queued in `gone` or was reported
+  };
+  std::deque<Closed> closed;
+  std::deque<pb::Role> gone;  // losses that receive() has not reported yet
+  static constexpr std::size_t kClosedKept = 64;
 
   PeerState& state(pb::Role role) { return peers[static_cast<std::size_t>(role)]; }
+
+  Closed* find_closed(int fd) {
+    const auto it =
+        std::find_if(closed.begin(), closed.end(), [fd](const Closed& c) { return c.fd == fd; });
+    return it == closed.end() ? nullptr : &*it;
+  }
 
   void drain_events() {
     detail::Monitor::Event event;
     while (monitor.next(event)) {
       if (event.event == ZMQ_EVENT_ACCEPTED) {
         // The descriptor now belongs to a new connection.
-        closed_fds.erase(std::remove(closed_fds.begin(), closed_fds.end(), event.value),
-                         closed_fds.end());
+        closed.erase(std::remove_if(closed.begin(), closed.end(),
+                                    [&event](const Closed& c) { return c.fd == event.value; }),
+                     closed.end());
       } else if (event.event == ZMQ_EVENT_DISCONNECTED) {
         on_disconnect(event.value);
       }
@@ -111,28 +123,32 @@ struct Hub::Impl {
   }
 
   void on_disconnect(int fd) {
+    bool reported = false;
     for (pb::Role role : {pb::ROLE_DEM, pb::ROLE_FLUID}) {
       PeerState& peer = state(role);
       if (peer.connected && peer.fd == fd) {
         peer = PeerState{};
         gone.push_back(role);
-        return;
+        reported = true;
       }
     }
-    closed_fds.push_back(fd);
-    if (closed_fds.size() > kClosedFdsKept) closed_fds.pop_front();
+    closed.push_back({fd, reported});
+    if (closed.size() > kClosedKept) closed.pop_front();
   }
 
   void on_message(pb::Role role, int fd) {
-    const auto closed = std::find(closed_fds.begin(), closed_fds.end(), fd);
-    if (fd >= 0 && closed != closed_fds.end()) {
-      // The connection closed before its message was read: deliver it, then report the loss.
-      closed_fds.erase(closed);
-      state(role) = PeerState{};
-      gone.push_back(role);
+    Closed* dead = fd >= 0 ? find_closed(fd) : nullptr;
+    if (dead == nullptr) {
+      state(role) = PeerState{true, fd};
       return;
     }
-    state(role) = PeerState{true, fd};
+    // The connection closed before this message was read: deliver the message, and report
+    // the loss once (a peer that spoke and died before the hub knew its connection).
+    state(role) = PeerState{};
+    if (!dead->reported) {
+      dead->reported = true;
+      gone.push_back(role);
+    }
   }
 
   bool try_receive(Frame& frame) {
@@ -283,8 +299,7 @@ void Hub::receive(Frame& frame, std::chrono::milliseconds timeout) {
 }
 
 void Hub::send_bytes(pb::Role to, const std::string& bytes) {
-  impl_->send_payload(to, bytes.size(),
-                      [&bytes](char* out) { std::memcpy(out, bytes.data(), bytes.size()); });
+  impl_->send_payload(to, bytes.size(), [&bytes](char* out) { bytes.copy(out, bytes.size()); });
 }
 
 void Hub::send(pb::Role to, pb::Envelope& envelope) {

@@ -54,12 +54,12 @@ const char* payload_name(const pb::Envelope& envelope) {
 
 namespace {
 
-// How many values an array must hold: `per_cell` values for each of `cells` cells, or a fixed
-// count when `cells` is 0 and `per_cell` is the count; `optional` arrays may also be empty.
+// How many values an array must hold: `per_item` values for each of `items` cells (or
+// voxels), or a fixed count (`item` null, `items` 1); `optional` arrays may also be empty.
 struct Expected {
   std::uint64_t per_item;
   std::uint64_t items;
-  const char* item;  // "cell", "voxel" or nullptr for a fixed count
+  const char* item;  // "cell", "voxel", or nullptr for a fixed count
   bool optional;
 };
 

@@ -28,17 +28,17 @@ constexpr std::uint32_t rotr(std::uint32_t x, int n) {
 // One 64-byte block into the hash state (FIPS 180-4, 6.2.2).
 void compress(std::array<std::uint32_t, 8>& h, const unsigned char* block) {
   std::array<std::uint32_t, 64> w{};
-  for (int t = 0; t < 16; ++t) {
+  for (std::size_t t = 0; t < 16; ++t) {
     w[t] = (std::uint32_t{block[4 * t]} << 24) | (std::uint32_t{block[4 * t + 1]} << 16) |
            (std::uint32_t{block[4 * t + 2]} << 8) | std::uint32_t{block[4 * t + 3]};
   }
-  for (int t = 16; t < 64; ++t) {
+  for (std::size_t t = 16; t < 64; ++t) {
     const std::uint32_t s0 = rotr(w[t - 15], 7) ^ rotr(w[t - 15], 18) ^ (w[t - 15] >> 3);
     const std::uint32_t s1 = rotr(w[t - 2], 17) ^ rotr(w[t - 2], 19) ^ (w[t - 2] >> 10);
     w[t] = w[t - 16] + s0 + w[t - 7] + s1;
   }
   std::uint32_t a = h[0], b = h[1], c = h[2], d = h[3], e = h[4], f = h[5], g = h[6], hh = h[7];
-  for (int t = 0; t < 64; ++t) {
+  for (std::size_t t = 0; t < 64; ++t) {
     const std::uint32_t sigma1 = rotr(e, 6) ^ rotr(e, 11) ^ rotr(e, 25);
     const std::uint32_t choose = (e & f) ^ (~e & g);
     const std::uint32_t t1 = hh + sigma1 + choose + kRoundConstants[t] + w[t];
@@ -90,9 +90,9 @@ std::string sha256_hex(const std::string& bytes) {
 
   static constexpr char kHex[] = "0123456789abcdef";
   std::string hex(64, '0');
-  for (int i = 0; i < 8; ++i) {
-    for (int nibble = 0; nibble < 8; ++nibble) {
-      hex[static_cast<std::size_t>(8 * i + nibble)] = kHex[(h[i] >> (28 - 4 * nibble)) & 0xf];
+  for (std::size_t i = 0; i < 8; ++i) {
+    for (std::size_t nibble = 0; nibble < 8; ++nibble) {
+      hex[8 * i + nibble] = kHex[(h[i] >> (28 - 4 * nibble)) & 0xf];
     }
   }
   return hex;

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -214,9 +215,10 @@ TEST_F(Channel, ClosedPeerIsReportedOnce) {
   EXPECT_EQ(error_of([&] { hub.send_bytes(pb::ROLE_DEM, "x"); }), ErrorKind::PeerGone);
 }
 
-// Scenario: a peer that dies right after its message: the message is delivered first, then
-// the loss is reported.
-TEST_F(Channel, LastMessageBeforeDisconnectDelivered) {
+// Scenario: a DEM says Hello, reports an Error and closes at once; the hub notices the close
+// before it reads either message. Both messages are still delivered, in order, the peer does
+// not look connected again because of them, and the loss is reported once, after them.
+TEST_F(Channel, MessagesBeforeDisconnectDeliveredThenLoss) {
   Hub hub(endpoint, short_heartbeats());
   {
     Peer dem(endpoint, pb::ROLE_DEM, short_heartbeats());
@@ -226,13 +228,18 @@ TEST_F(Channel, LastMessageBeforeDisconnectDelivered) {
     last.mutable_error()->set_message("voidage below zero in cell 17");
     dem.send(last, pb::ROLE_ORCHESTRATOR);
   }
+  std::this_thread::sleep_for(milliseconds(200));
+  EXPECT_FALSE(hub.connected(pb::ROLE_DEM));  // reads the monitor's events
   pb::Envelope e;
   parse_envelope(hub.receive(kPatience).bytes, e);
   EXPECT_TRUE(e.has_hello());
+  EXPECT_FALSE(hub.connected(pb::ROLE_DEM));
   parse_envelope(hub.receive(kPatience).bytes, e);
   ASSERT_TRUE(e.has_error());
   EXPECT_EQ(e.error().message(), "voidage below zero in cell 17");
+  EXPECT_FALSE(hub.connected(pb::ROLE_DEM));
   EXPECT_EQ(error_of([&] { hub.receive(kPatience); }), ErrorKind::PeerGone);
+  EXPECT_EQ(error_of([&] { hub.receive(milliseconds(100)); }), ErrorKind::Timeout);
 }
 
 // Scenario: the hub goes away under a connected peer: receive and send report PeerGone.

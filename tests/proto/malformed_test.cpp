@@ -33,12 +33,13 @@ TEST(Malformed, RandomBytesRefused) {
     std::string bytes(1 + rng.below(300), '\0');
     for (char& c : bytes) c = static_cast<char>(rng.bits());
     const ErrorKind kind = parse_error(bytes);
-    if (kind == ErrorKind::Malformed)
+    if (kind == ErrorKind::Malformed) {
       ++malformed;
-    else if (kind == ErrorKind::VersionMismatch)
+    } else if (kind == ErrorKind::VersionMismatch) {
       ++version;
-    else
+    } else {
       ADD_FAILURE() << "random bytes gave " << to_string(kind);
+    }
   }
   std::printf("random bytes: %d malformed, %d version mismatch\n", malformed, version);
   EXPECT_EQ(malformed + version, 20000);

@@ -3,8 +3,8 @@
 //   --mode echo   a fluid peer: answers every ParticleToFluid with echo::answer()
 //   --mode drive  a DEM peer: sends --steps steps to the fluid, checks each answer bit for bit
 //   --mode hub    a hub that returns every message to its sender; prints "ENDPOINT <e>"
-// Exit status: 0 done, 2 usage, 3 unexpected message, 4 an answer differed, 10 + ErrorKind
-// for a WireError.
+// Exit status: 0 done, 2 usage, 3 unexpected message or other error, 4 an answer differed,
+// 10 + ErrorKind for a WireError.
 #include <chrono>
 #include <cstdio>
 #include <string>
@@ -144,5 +144,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "wire_test_peer (%s): %s: %s\n", s.mode.c_str(), to_string(e.kind()),
                  e.what());
     return 10 + static_cast<int>(e.kind());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "wire_test_peer (%s): %s\n", s.mode.c_str(), e.what());
+    return 3;
   }
 }
