@@ -143,6 +143,7 @@ Loss peer_survives(const std::string& transport, int sig) {
 
 class Liveness : public ::testing::TestWithParam<std::string> {};
 
+// Scenario: the fluid process is killed (SIGKILL) right after the hub sent it step 11.
 TEST_P(Liveness, KilledPeerReportedToHub) {
   const Loss loss = hub_survives(GetParam(), SIGKILL);
   ASSERT_TRUE(loss.gone) << loss.message;
@@ -152,6 +153,8 @@ TEST_P(Liveness, KilledPeerReportedToHub) {
   std::printf("killed peer reported after %ld ms\n", loss.after_ms);
 }
 
+// Scenario: the fluid process is stopped (SIGSTOP) right after the hub sent it step 11; its
+// socket stays open, so only the missing heartbeat answers can tell.
 TEST_P(Liveness, StoppedPeerReportedToHubByHeartbeat) {
   const Loss loss = hub_survives(GetParam(), SIGSTOP);
   ASSERT_TRUE(loss.gone) << loss.message;
@@ -161,6 +164,7 @@ TEST_P(Liveness, StoppedPeerReportedToHubByHeartbeat) {
   std::printf("stopped peer reported after %ld ms\n", loss.after_ms);
 }
 
+// Scenario: the hub process is killed (SIGKILL) right after the DEM sent it a step.
 TEST_P(Liveness, KilledHubReportedToPeer) {
   const Loss loss = peer_survives(GetParam(), SIGKILL);
   ASSERT_TRUE(loss.gone) << loss.message;
@@ -170,6 +174,7 @@ TEST_P(Liveness, KilledHubReportedToPeer) {
   std::printf("killed hub reported after %ld ms\n", loss.after_ms);
 }
 
+// Scenario: the hub process is stopped (SIGSTOP) right after the DEM sent it a step.
 TEST_P(Liveness, StoppedHubReportedToPeerByHeartbeat) {
   const Loss loss = peer_survives(GetParam(), SIGSTOP);
   ASSERT_TRUE(loss.gone) << loss.message;

@@ -44,6 +44,8 @@ struct Frame {
 class Hub {
  public:
   /// Binds `endpoint`. For tcp with port 0 the bound endpoint is reported by endpoint().
+  /// Throws Io if it cannot bind, or if an ipc endpoint's socket file exists already (a
+  /// second bind would take it over from a hub still there).
   Hub(const std::string& endpoint, ChannelOptions options = {});
   ~Hub();
   Hub(const Hub&) = delete;
@@ -80,7 +82,8 @@ class Hub {
 /// A DEM server's or a fluid backend's socket.
 class Peer {
  public:
-  /// Connects to the hub at `endpoint` with routing id role_name(role).
+  /// Connects to the hub at `endpoint` with routing id role_name(role); the hub need not be
+  /// there yet. Throws Protocol for a role other than dem or fluid, Io for a bad endpoint.
   Peer(const std::string& endpoint, pb::Role role, ChannelOptions options = {});
   ~Peer();
   Peer(const Peer&) = delete;
@@ -89,7 +92,9 @@ class Peer {
   pb::Role role() const;
 
   /// Stamps version, sequence, sender = role() and receiver, serializes and sends.
-  /// The envelope keeps its payload, so callers reuse one envelope across steps.
+  /// The envelope keeps its payload, so callers reuse one envelope across steps. Throws
+  /// PeerGone once the connection to the hub was lost, Timeout if the hub has not taken the
+  /// queued messages within the heartbeat time-out.
   void send(pb::Envelope& envelope, pb::Role to);
 
   /// Receives into `envelope` (cleared first). Throws Timeout, PeerGone, Malformed (bytes
