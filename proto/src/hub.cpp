@@ -266,14 +266,8 @@ struct Hub::Impl {
       detail::wait_writable(router.get(),
                             std::min(left, std::chrono::milliseconds(options.poll_slice_ms)));
     }
-    // Once the routing id is accepted the rest of the message always is.
-    for (std::size_t i = 0; i < body.frames(); ++i) {
-      body.frame(i, frame_out);
-      const int more = i + 1 < body.frames() ? ZMQ_SNDMORE : 0;
-      if (zmq_msg_send(frame_out.get(), router.get(), more | ZMQ_DONTWAIT) < 0) {
-        detail::throw_zmq(ErrorKind::Io, std::string("the hub cannot send to the ") + id + " peer");
-      }
-    }
+    detail::send_frames(router.get(), body, 0, frame_out,
+                        [id] { return std::string("the hub cannot send to the ") + id + " peer"; });
   }
 };
 

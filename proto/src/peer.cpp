@@ -137,15 +137,9 @@ struct Peer::Impl {
       detail::wait_writable(dealer.get(),
                             std::min(left, std::chrono::milliseconds(options.poll_slice_ms)));
     }
-    // Once the first frame is accepted the rest of the message always is.
-    for (std::size_t i = 1; i < body.frames(); ++i) {
-      body.frame(i, frame_out);
-      const int flags = i + 1 < body.frames() ? ZMQ_SNDMORE : 0;
-      if (zmq_msg_send(frame_out.get(), dealer.get(), flags | ZMQ_DONTWAIT) < 0) {
-        detail::throw_zmq(ErrorKind::Io, std::string("the ") + role_name(role) +
-                                             " peer cannot send to " + endpoint);
-      }
-    }
+    detail::send_frames(dealer.get(), body, 1, frame_out, [this] {
+      return std::string("the ") + role_name(role) + " peer cannot send to " + endpoint;
+    });
     sequence = next;
   }
 };

@@ -170,6 +170,19 @@ class SendBuffers {
   std::unique_ptr<Slot[]> slots_;
 };
 
+/// Sends frames `first`, `first` + 1, ... of `body` through `frame`. Called once the message's
+/// first frame was accepted: ZeroMQ then always takes the rest (a multipart message is
+/// atomic), so a failure here is an I/O error, described by `what()` (built only then).
+template <typename What>
+void send_frames(void* socket, Outgoing& body, std::size_t first, Message& frame, What&& what) {
+  for (std::size_t i = first; i < body.frames(); ++i) {
+    body.frame(i, frame);
+    const int more = i + 1 < body.frames() ? ZMQ_SNDMORE : 0;
+    if (zmq_msg_send(frame.get(), socket, more | ZMQ_DONTWAIT) < 0)
+      throw_zmq(ErrorKind::Io, what());
+  }
+}
+
 /// Receives the frames that follow `first` (already received) of one message. Returns the
 /// message's bytes: `first`'s own when it is the only frame (no copy), else all frames joined
 /// into `joined`, whose capacity is reused. A multipart message arrives whole, so this never
