@@ -255,6 +255,29 @@ void hub_echo(Hub& hub, std::atomic<bool>& stop) {
   }
 }
 
+// The timed loop shared by the wire's round trips: `dem` sends `out` to `to` and receives the
+// answer into `in`; three untimed round trips first, so that every buffer has its size.
+void time_round_trips(benchmark::State& state, Peer& dem, pb::Envelope& out, pb::Envelope& in,
+                      pb::Role to) {
+  for (int warm_up = 0; warm_up < 3; ++warm_up) {
+    dem.send(out, to);
+    dem.receive(in, kDeadline);
+  }
+  const long faults = page_faults();
+  for (auto _ : state) {
+    dem.send(out, to);
+    dem.receive(in, kDeadline);
+  }
+  report_faults(state, faults);
+}
+
+void report_payload(benchmark::State& state, const pb::Envelope& out, int transport) {
+  const std::size_t size = out.ByteSizeLong();
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * 2 * size));
+  state.counters["msg_bytes"] = static_cast<double>(size);
+  state.SetLabel(transport_name(transport));
+}
+
 void BM_Step(benchmark::State& state) {
   const int transport = static_cast<int>(state.range(0));
   const auto cells = static_cast<std::size_t>(state.range(1));
@@ -266,22 +289,10 @@ void BM_Step(benchmark::State& state) {
   std::thread hub_thread([&] { hub_echo(hub, stop); });
   pb::Envelope out, in;
   fill_step(out, cells);
-  for (int warm_up = 0; warm_up < 3; ++warm_up) {
-    dem.send(out, pb::ROLE_ORCHESTRATOR);
-    dem.receive(in, kDeadline);
-  }
-  const long faults = page_faults();
-  for (auto _ : state) {
-    dem.send(out, pb::ROLE_ORCHESTRATOR);
-    dem.receive(in, kDeadline);
-  }
-  report_faults(state, faults);
+  time_round_trips(state, dem, out, in, pb::ROLE_ORCHESTRATOR);
   stop = true;
   hub_thread.join();
-  const std::size_t size = out.ByteSizeLong();
-  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * 2 * size));
-  state.counters["msg_bytes"] = static_cast<double>(size);
-  state.SetLabel(transport_name(transport));
+  report_payload(state, out, transport);
 }
 
 // Small-message round trip through the wire (an Ack each way): its overhead over Floor8.
@@ -295,12 +306,7 @@ void BM_StepSmall(benchmark::State& state) {
   std::thread hub_thread([&] { hub_echo(hub, stop); });
   pb::Envelope out, in;
   out.mutable_ack()->set_of_sequence(1);
-  dem.send(out, pb::ROLE_ORCHESTRATOR);
-  dem.receive(in, kDeadline);
-  for (auto _ : state) {
-    dem.send(out, pb::ROLE_ORCHESTRATOR);
-    dem.receive(in, kDeadline);
-  }
+  time_round_trips(state, dem, out, in, pb::ROLE_ORCHESTRATOR);
   stop = true;
   hub_thread.join();
   state.SetLabel(transport_name(transport));
@@ -344,23 +350,11 @@ void BM_Forward(benchmark::State& state) {
   });
   pb::Envelope out, in;
   fill_step(out, cells);
-  for (int warm_up = 0; warm_up < 3; ++warm_up) {
-    dem.send(out, pb::ROLE_FLUID);
-    dem.receive(in, kDeadline);
-  }
-  const long faults = page_faults();
-  for (auto _ : state) {
-    dem.send(out, pb::ROLE_FLUID);
-    dem.receive(in, kDeadline);
-  }
-  report_faults(state, faults);
+  time_round_trips(state, dem, out, in, pb::ROLE_FLUID);
   stop = true;
   hub_thread.join();
   fluid_thread.join();
-  const std::size_t size = out.ByteSizeLong();
-  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * 2 * size));
-  state.counters["msg_bytes"] = static_cast<double>(size);
-  state.SetLabel(transport_name(transport));
+  report_payload(state, out, transport);
 }
 
 void cells_args(benchmark::internal::Benchmark* b) {

@@ -56,6 +56,26 @@ struct Loss {
   int messages_before = 0;  // answers delivered between the signal and the loss
 };
 
+// Calls `receive` (from the moment the other process was signalled) until it throws: at most
+// two messages that were already on their way, then the loss, or another error that ends it.
+template <typename Receive>
+Loss receive_until_loss(Receive&& receive) {
+  const auto start = Clock::now();
+  Loss loss;
+  for (int attempt = 0; attempt < 3 && !loss.gone; ++attempt) {
+    try {
+      receive();
+      ++loss.messages_before;
+    } catch (const WireError& error) {
+      loss.after_ms = elapsed_ms(start);
+      loss.gone = error.kind() == ErrorKind::PeerGone;
+      loss.message = error.what();
+      if (!loss.gone) break;
+    }
+  }
+  return loss;
+}
+
 // Hub side: an echoing fluid peer, ten steps, then `sig` to the peer right after step 11 is
 // sent; receives until PeerGone (accepting the one answer that may have left in time).
 Loss hub_survives(const std::string& transport, int sig) {
@@ -77,19 +97,7 @@ Loss hub_survives(const std::string& transport, int sig) {
     if (k < 10) hub.receive(frame, kPatience);
   }
   fluid.signal(sig);
-  const auto start = Clock::now();
-  Loss loss;
-  for (int attempt = 0; attempt < 3 && !loss.gone; ++attempt) {
-    try {
-      hub.receive(frame, milliseconds(4 * kTimeout));
-      ++loss.messages_before;
-    } catch (const WireError& error) {
-      loss.after_ms = elapsed_ms(start);
-      loss.gone = error.kind() == ErrorKind::PeerGone;
-      loss.message = error.what();
-      if (!loss.gone) break;
-    }
-  }
+  const Loss loss = receive_until_loss([&] { hub.receive(frame, milliseconds(4 * kTimeout)); });
   EXPECT_FALSE(hub.connected(pb::ROLE_FLUID));
   try {
     hub.send(pb::ROLE_FLUID, e);
@@ -119,19 +127,7 @@ Loss peer_survives(const std::string& transport, int sig) {
   }
   dem.send(out, pb::ROLE_ORCHESTRATOR);
   hub.signal(sig);
-  const auto start = Clock::now();
-  Loss loss;
-  for (int attempt = 0; attempt < 3 && !loss.gone; ++attempt) {
-    try {
-      dem.receive(in, milliseconds(4 * kTimeout));
-      ++loss.messages_before;
-    } catch (const WireError& error) {
-      loss.after_ms = elapsed_ms(start);
-      loss.gone = error.kind() == ErrorKind::PeerGone;
-      loss.message = error.what();
-      if (!loss.gone) break;
-    }
-  }
+  const Loss loss = receive_until_loss([&] { dem.receive(in, milliseconds(4 * kTimeout)); });
   try {
     dem.send(out, pb::ROLE_ORCHESTRATOR);
     ADD_FAILURE() << "send after losing the hub succeeded";
