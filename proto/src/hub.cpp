@@ -7,7 +7,6 @@
 #include <deque>
 #include <string>
 #include <sys/stat.h>
-#include <vector>
 
 #include <zmq.h>
 
@@ -80,6 +79,7 @@ struct Hub::Impl {
   detail::Message routing_id;
   detail::Message payload;
   detail::Message extra;
+  detail::Message frame_out;
   std::string endpoint;
   std::uint64_t sequence = 0;
 
@@ -90,19 +90,32 @@ struct Hub::Impl {
     int fd = -1;
   };
   std::array<PeerState, 4> peers{};  // indexed by pb::Role
-  std::deque<int> closed_fds;        // closed connections not (yet) tied to a peer
-  std::deque<pb::Role> gone;         // disconnects that receive() has not reported yet
-  static constexpr std::size_t kClosedFdsKept = 64;
+  // Connections that closed, by descriptor, until a new connection reuses it: messages read
+  // after the close (queued before it) must not make their peer look connected again.
+  struct Closed {
+    int fd;
+    bool reported;  // its peer's loss is queued in `gone` or was reported
+  };
+  std::deque<Closed> closed;
+  std::deque<pb::Role> gone;  // losses that receive() has not reported yet
+  static constexpr std::size_t kClosedKept = 64;
 
   PeerState& state(pb::Role role) { return peers[static_cast<std::size_t>(role)]; }
+
+  Closed* find_closed(int fd) {
+    const auto it =
+        std::find_if(closed.begin(), closed.end(), [fd](const Closed& c) { return c.fd == fd; });
+    return it == closed.end() ? nullptr : &*it;
+  }
 
   void drain_events() {
     detail::Monitor::Event event;
     while (monitor.next(event)) {
       if (event.event == ZMQ_EVENT_ACCEPTED) {
         // The descriptor now belongs to a new connection.
-        closed_fds.erase(std::remove(closed_fds.begin(), closed_fds.end(), event.value),
-                         closed_fds.end());
+        closed.erase(std::remove_if(closed.begin(), closed.end(),
+                                    [&event](const Closed& c) { return c.fd == event.value; }),
+                     closed.end());
       } else if (event.event == ZMQ_EVENT_DISCONNECTED) {
         on_disconnect(event.value);
       }
@@ -110,28 +123,32 @@ struct Hub::Impl {
   }
 
   void on_disconnect(int fd) {
+    bool reported = false;
     for (pb::Role role : {pb::ROLE_DEM, pb::ROLE_FLUID}) {
       PeerState& peer = state(role);
       if (peer.connected && peer.fd == fd) {
         peer = PeerState{};
         gone.push_back(role);
-        return;
+        reported = true;
       }
     }
-    closed_fds.push_back(fd);
-    if (closed_fds.size() > kClosedFdsKept) closed_fds.pop_front();
+    closed.push_back({fd, reported});
+    if (closed.size() > kClosedKept) closed.pop_front();
   }
 
   void on_message(pb::Role role, int fd) {
-    const auto closed = std::find(closed_fds.begin(), closed_fds.end(), fd);
-    if (fd >= 0 && closed != closed_fds.end()) {
-      // The connection closed before its message was read: deliver it, then report the loss.
-      closed_fds.erase(closed);
-      state(role) = PeerState{};
-      gone.push_back(role);
+    Closed* dead = fd >= 0 ? find_closed(fd) : nullptr;
+    if (dead == nullptr) {
+      state(role) = PeerState{true, fd};
       return;
     }
-    state(role) = PeerState{true, fd};
+    // The connection closed before this message was read: deliver the message, and report
+    // the loss once (a peer that spoke and died before the hub knew its connection).
+    state(role) = PeerState{};
+    if (!dead->reported) {
+      dead->reported = true;
+      gone.push_back(role);
+    }
   }
 
   bool try_receive(Frame& frame) {
@@ -143,31 +160,25 @@ struct Hub::Impl {
     if (!routing_id.more() || zmq_msg_recv(payload.get(), router.get(), ZMQ_DONTWAIT) < 0) {
       detail::throw_zmq(ErrorKind::Io, "the hub received a routing id without a payload");
     }
-    std::size_t extra_frames = 0;
-    while (payload.more() && zmq_msg_recv(extra.get(), router.get(), ZMQ_DONTWAIT) >= 0) {
-      ++extra_frames;
-      if (!extra.more()) break;
-    }
     const int fd = payload.source_fd();
+    // The frames' concatenation is the message, joined straight into the caller's buffer.
+    if (payload.more()) {
+      detail::receive_rest(router.get(), payload, extra, frame.bytes);
+    } else {
+      frame.bytes.assign(payload.data(), payload.size());
+    }
     drain_events();  // so the bookkeeping is as recent as the message
     const std::string id(routing_id.data(), routing_id.size());
     const pb::Role role = role_from_name(id);
     if (!is_peer_role(role)) {
       throw WireError(ErrorKind::Protocol,
                       "a peer with routing id " + printable(id.data(), id.size()) + " sent " +
-                          std::to_string(payload.size()) + " bytes to the hub at " + endpoint +
+                          std::to_string(frame.bytes.size()) + " bytes to the hub at " + endpoint +
                           ": only 'dem' and 'fluid' connect here; check the peer's "
                           "ZMQ_ROUTING_ID and that nothing else uses this endpoint");
     }
     on_message(role, fd);
-    if (extra_frames > 0) {
-      throw WireError(ErrorKind::Protocol, std::string("the ") + role_name(role) +
-                                               " peer sent a message of " +
-                                               std::to_string(extra_frames + 1) +
-                                               " frames; the protocol sends one frame per message");
-    }
     frame.from = role;
-    frame.bytes.assign(payload.data(), payload.size());
     return true;
   }
 
@@ -222,7 +233,7 @@ struct Hub::Impl {
                           " (it has not said Hello, or its connection closed since): check "
                           "that its process runs and connects to this endpoint");
     }
-    detail::Message body;
+    detail::Outgoing body;
     buffers.build(body, size, std::forward<Fill>(fill));
     const std::size_t id_size = std::strlen(id);
     const auto deadline =
@@ -255,15 +266,15 @@ struct Hub::Impl {
       detail::wait_writable(router.get(),
                             std::min(left, std::chrono::milliseconds(options.poll_slice_ms)));
     }
-    // Once the routing id is accepted the rest of the message always is.
-    if (zmq_msg_send(body.get(), router.get(), ZMQ_DONTWAIT) < 0) {
-      detail::throw_zmq(ErrorKind::Io, std::string("the hub cannot send to the ") + id + " peer");
-    }
+    detail::send_frames(router.get(), body, 0, frame_out,
+                        [id] { return std::string("the hub cannot send to the ") + id + " peer"; });
   }
 };
 
+// The allocator settings come before the context, whose I/O thread takes an arena at its
+// first allocation.
 Hub::Hub(const std::string& endpoint, ChannelOptions options)
-    : impl_(std::make_unique<Impl>(endpoint, options)) {}
+    : impl_((keep_large_message_memory(), std::make_unique<Impl>(endpoint, options))) {}
 
 Hub::~Hub() = default;
 
@@ -282,8 +293,7 @@ void Hub::receive(Frame& frame, std::chrono::milliseconds timeout) {
 }
 
 void Hub::send_bytes(pb::Role to, const std::string& bytes) {
-  impl_->send_payload(to, bytes.size(),
-                      [&bytes](char* out) { std::memcpy(out, bytes.data(), bytes.size()); });
+  impl_->send_payload(to, bytes.size(), [&bytes](char* out) { bytes.copy(out, bytes.size()); });
 }
 
 void Hub::send(pb::Role to, pb::Envelope& envelope) {

@@ -44,6 +44,8 @@ struct Frame {
 class Hub {
  public:
   /// Binds `endpoint`. For tcp with port 0 the bound endpoint is reported by endpoint().
+  /// Throws Io if it cannot bind, or if an ipc endpoint's socket file exists already (a
+  /// second bind would take it over from a hub still there).
   Hub(const std::string& endpoint, ChannelOptions options = {});
   ~Hub();
   Hub(const Hub&) = delete;
@@ -80,7 +82,8 @@ class Hub {
 /// A DEM server's or a fluid backend's socket.
 class Peer {
  public:
-  /// Connects to the hub at `endpoint` with routing id role_name(role).
+  /// Connects to the hub at `endpoint` with routing id role_name(role); the hub need not be
+  /// there yet. Throws Protocol for a role other than dem or fluid, Io for a bad endpoint.
   Peer(const std::string& endpoint, pb::Role role, ChannelOptions options = {});
   ~Peer();
   Peer(const Peer&) = delete;
@@ -89,7 +92,9 @@ class Peer {
   pb::Role role() const;
 
   /// Stamps version, sequence, sender = role() and receiver, serializes and sends.
-  /// The envelope keeps its payload, so callers reuse one envelope across steps.
+  /// The envelope keeps its payload, so callers reuse one envelope across steps. Throws
+  /// PeerGone once the connection to the hub was lost, Timeout if the hub has not taken the
+  /// queued messages within the heartbeat time-out.
   void send(pb::Envelope& envelope, pb::Role to);
 
   /// Receives into `envelope` (cleared first). Throws Timeout, PeerGone, Malformed (bytes
@@ -101,6 +106,17 @@ class Peer {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// Makes glibc keep the memory of large messages, process-wide, once: blocks up to 32 MiB
+/// come from the heap rather than fresh mmap()s, freed memory stays with the process instead
+/// of going back to the kernel, and all threads share one arena (so that the heaps ZeroMQ's
+/// I/O thread fills with incoming frames are not unmapped when they fall empty). Without it
+/// every step of a large exchange faults its pages in again (DESIGN.md; on the project's
+/// virtual machines a page fault costs about 28 us, so 80 MB take 0.6 s; docs/performance.md).
+/// Messages travel in frames below 32 MiB for the same reason. Hub and Peer call it before
+/// they create their ZeroMQ context; a program that starts threads of its own before that
+/// should call it first. The cost: the process's resident memory stays at its peak.
+void keep_large_message_memory();
 
 /// Parses bytes into `envelope` (cleared first); throws Malformed or VersionMismatch.
 void parse_envelope(const std::string& bytes, pb::Envelope& envelope);
