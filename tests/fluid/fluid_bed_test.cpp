@@ -9,6 +9,7 @@
 
 #include "foam_harness.hpp"
 #include "gas_reference.hpp"
+#include "sphere_bed.hpp"
 
 namespace bedsim::test {
 namespace {
@@ -36,22 +37,14 @@ TEST(FluidBed, SteadyPressureDropIsTheDragLawsAndComparesWithErgun) {
   auto fluid = start_bedsim_foam(foam_case, dem);
   dem.handshake();
 
-  const double V_p = kPi * kDiameter * kDiameter * kDiameter / 6.0;
-  const double A = kPi * kDiameter * kDiameter / 4.0;
-  const int n = static_cast<int>(dem.cells());
+  const SphereBed bed{kDiameter};
   const double dt = 1e-3;
   const int steps = 150;
 
   pb::FluidToParticle out = dem.step(uniform_input(dem.cells(), 0, 0.0, kVoidage));
   for (int k = 1; k <= steps; ++k) {
     pb::ParticleToFluid input = uniform_input(dem.cells(), k, k * dt, kVoidage);
-    for (int c = 0; c < n; ++c) {
-      const double speed =
-          std::hypot(out.velocity(3 * c), out.velocity(3 * c + 1), out.velocity(3 * c + 2));
-      const double beta =
-          particle_beta(out.density(c), out.viscosity(c), kVoidage, speed, kDiameter, 1.0, 1.0, A);
-      input.set_drag_coefficient(c, (1.0 - kVoidage) * beta / V_p);
-    }
+    bed.fill_exchange(out, input);
     out = dem.step(input);
   }
   // OUTPUT: the fields of this time into the case (ParaView reads the time directory), the
@@ -69,8 +62,7 @@ TEST(FluidBed, SteadyPressureDropIsTheDragLawsAndComparesWithErgun) {
   const double rho = air.rho(T);
   const double mu = ReferenceAir::mu(T);
   const double u = settings.inlet_velocity / kVoidage;
-  const double drag_gradient =
-      (1.0 - kVoidage) / V_p * particle_beta(rho, mu, kVoidage, u, kDiameter, 1.0, 1.0, A) * u;
+  const double drag_gradient = bed.drag_coefficient(rho, mu, kVoidage, u) * u;
   const double hydrostatic = kVoidage * rho * -settings.gravity_z * kHeight;
   const double expected = drag_gradient * kHeight + hydrostatic;
   const double ergun = ergun_gradient(settings.inlet_velocity, kVoidage, kDiameter, mu, rho);

@@ -10,6 +10,7 @@
 
 #include "foam_harness.hpp"
 #include "gas_reference.hpp"
+#include "sphere_bed.hpp"
 
 namespace bedsim::test {
 namespace {
@@ -25,21 +26,10 @@ pb::ParticleToFluid bed_input(const pb::MeshDescription& mesh, const pb::FluidTo
   const int n = static_cast<int>(mesh.cell_count());
   const double t = 1e-3 * static_cast<double>(k);
   pb::ParticleToFluid input = uniform_input(static_cast<std::size_t>(n), k, t, 1.0);
-  const double V_p = kPi * kDiameter * kDiameter * kDiameter / 6.0;
-  const double A = kPi * kDiameter * kDiameter / 4.0;
   for (int c = 0; c < n; ++c) {
-    const double z = mesh.centres(3 * c + 2);
-    const double eps = 0.45 + 0.05 * std::sin(100.0 * z + 200.0 * t);
-    input.set_voidage(c, eps);
-    if (k == 0) continue;
-    const double speed =
-        std::hypot(last.velocity(3 * c), last.velocity(3 * c + 1), last.velocity(3 * c + 2));
-    const double beta =
-        particle_beta(last.density(c), last.viscosity(c), eps, speed, kDiameter, 1.0, 1.0, A);
-    input.set_drag_coefficient(c, (1.0 - eps) * beta / V_p);
-    input.set_heat_coefficient(c, kHeatCoefficient);
-    input.set_heat_coefficient_temperature(c, kHeatCoefficient * kParticleT);
+    input.set_voidage(c, 0.45 + 0.05 * std::sin(100.0 * mesh.centres(3 * c + 2) + 200.0 * t));
   }
+  if (k > 0) SphereBed{kDiameter, kHeatCoefficient, kParticleT}.fill_exchange(last, input);
   return input;
 }
 

@@ -8,6 +8,7 @@
 
 #include "foam_harness.hpp"
 #include "gas_reference.hpp"
+#include "sphere_bed.hpp"
 
 namespace bedsim::test {
 namespace {
@@ -53,8 +54,7 @@ TEST(FluidEnergy, EnthalpyFlowDifferenceIsTheHeatGivenToTheParticles) {
   auto fluid = start_bedsim_foam(foam_case, dem);
   dem.handshake();
 
-  const double V_p = kPi * kDiameter * kDiameter * kDiameter / 6.0;
-  const double A = kPi * kDiameter * kDiameter / 4.0;
+  const SphereBed bed{kDiameter, kHeatCoefficient, kParticleT};
   const int n = static_cast<int>(dem.cells());
   const double dt = 1e-3;
   const int steps = 200;
@@ -62,15 +62,7 @@ TEST(FluidEnergy, EnthalpyFlowDifferenceIsTheHeatGivenToTheParticles) {
   pb::FluidToParticle out = dem.step(uniform_input(dem.cells(), 0, 0.0, kVoidage));
   for (int k = 1; k <= steps; ++k) {
     pb::ParticleToFluid input = uniform_input(dem.cells(), k, k * dt, kVoidage);
-    for (int c = 0; c < n; ++c) {
-      const double speed =
-          std::hypot(out.velocity(3 * c), out.velocity(3 * c + 1), out.velocity(3 * c + 2));
-      const double beta =
-          particle_beta(out.density(c), out.viscosity(c), kVoidage, speed, kDiameter, 1.0, 1.0, A);
-      input.set_drag_coefficient(c, (1.0 - kVoidage) * beta / V_p);
-      input.set_heat_coefficient(c, kHeatCoefficient);
-      input.set_heat_coefficient_temperature(c, kHeatCoefficient * kParticleT);
-    }
+    bed.fill_exchange(out, input);
     out = dem.step(input);
   }
 

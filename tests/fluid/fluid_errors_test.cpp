@@ -27,6 +27,30 @@ pb::Error expect_error_from_fluid(DemDummy& dem) {
   return pb::Error{};
 }
 
+// bedsimFoam's refusal: an Error with `code` whose message names `text`, then a non-zero
+// exit within kBounded.
+void expect_refusal(DemDummy& dem, Child& fluid, pb::Error::Code code, const std::string& text) {
+  const pb::Error error = expect_error_from_fluid(dem);
+  EXPECT_EQ(error.code(), code) << error.message();
+  EXPECT_NE(error.message().find(text), std::string::npos) << error.message();
+  const std::optional<int> rc = fluid.wait(kBounded);
+  ASSERT_TRUE(rc.has_value()) << "bedsimFoam did not exit";
+  EXPECT_NE(*rc, 0);
+}
+
+// A meshed demo case with bedsimFoam running on it and the handshake done.
+struct RunningDemo {
+  ScratchDir scratch;
+  FoamCase foam_case{scratch.path(), "demo", CaseSettings{}};
+  DemDummy dem{scratch.path()};
+  std::unique_ptr<Child> fluid;
+  RunningDemo() {
+    foam_case.block_mesh();
+    fluid = start_bedsim_foam(foam_case, dem);
+    dem.handshake();
+  }
+};
+
 TEST(FluidErrors, MissingCaseDirectoryIsReportedAndExitsNonZero) {
   // Scenario: the orchestrator names a case directory that does not exist. bedsimFoam must
   // send an Error (CODE_IO) naming the directory and exit non-zero.
@@ -37,12 +61,7 @@ TEST(FluidErrors, MissingCaseDirectoryIsReportedAndExitsNonZero) {
   Child fluid({bedsim_foam_program(), "-case", missing.string(), "-endpoint", dem.endpoint(),
                "-caseHash", dem.case_hash()},
               scratch.path() / "log");
-  const pb::Error error = expect_error_from_fluid(dem);
-  EXPECT_EQ(error.code(), pb::Error::CODE_IO);
-  EXPECT_NE(error.message().find("no-such-case"), std::string::npos) << error.message();
-  const std::optional<int> rc = fluid.wait(kBounded);
-  ASSERT_TRUE(rc.has_value()) << "bedsimFoam did not exit";
-  EXPECT_NE(*rc, 0);
+  expect_refusal(dem, fluid, pb::Error::CODE_IO, "no-such-case");
   EXPECT_NE(fluid.log().find("does not exist"), std::string::npos) << fluid.log();
 }
 
@@ -56,12 +75,7 @@ TEST(FluidErrors, MissingFieldFileIsReportedAndExitsNonZero) {
   fs::remove(foam_case.dir() / "0" / "T");
   DemDummy dem(scratch.path());
   auto fluid = start_bedsim_foam(foam_case, dem);
-  const pb::Error error = expect_error_from_fluid(dem);
-  EXPECT_EQ(error.code(), pb::Error::CODE_IO);
-  EXPECT_NE(error.message().find("0/T"), std::string::npos) << error.message();
-  const std::optional<int> rc = fluid->wait(kBounded);
-  ASSERT_TRUE(rc.has_value()) << "bedsimFoam did not exit";
-  EXPECT_NE(*rc, 0);
+  expect_refusal(dem, *fluid, pb::Error::CODE_IO, "0/T");
 }
 
 TEST(FluidErrors, SchemaMismatchAtHandshakeIsRefused) {
@@ -79,12 +93,8 @@ TEST(FluidErrors, SchemaMismatchAtHandshakeIsRefused) {
   });
   EXPECT_EQ(theirs.program(), "bedsimFoam");
   EXPECT_EQ(theirs.schema_hash(), wire::kSchemaHash);
-  const pb::Error error = expect_error_from_fluid(dem);
-  EXPECT_EQ(error.code(), pb::Error::CODE_SCHEMA_MISMATCH);
-  EXPECT_NE(error.message().find(wire::kSchemaHash), std::string::npos) << error.message();
-  const std::optional<int> rc = fluid->wait(kBounded);
-  ASSERT_TRUE(rc.has_value()) << "bedsimFoam did not exit";
-  EXPECT_NE(*rc, 0);
+  expect_refusal(dem, *fluid, pb::Error::CODE_SCHEMA_MISMATCH, wire::kSchemaHash);
+  EXPECT_NE(fluid->log().find("0000000000000000"), std::string::npos) << fluid->log();
   EXPECT_NE(fluid->log().find("schema"), std::string::npos) << fluid->log();
 }
 
@@ -92,42 +102,22 @@ TEST(FluidErrors, WrongArrayLengthIsRefused) {
   // Scenario: after a good handshake the DEM sends a voidage array one value short.
   // bedsimFoam must answer with an Error CODE_BAD_MESSAGE and exit non-zero.
   BEDSIM_REQUIRE_FOAM();
-  ScratchDir scratch;
-  FoamCase foam_case(scratch.path(), "demo", CaseSettings{});
-  foam_case.block_mesh();
-  DemDummy dem(scratch.path());
-  auto fluid = start_bedsim_foam(foam_case, dem);
-  dem.handshake();
+  RunningDemo run;
   pb::Envelope envelope;
-  *envelope.mutable_particle_to_fluid() = uniform_input(dem.cells() - 1, 0, 0.0, 1.0);
-  dem.send_as_dem(envelope);
-  const pb::Error error = expect_error_from_fluid(dem);
-  EXPECT_EQ(error.code(), pb::Error::CODE_BAD_MESSAGE);
-  EXPECT_NE(error.message().find("voidage"), std::string::npos) << error.message();
-  const std::optional<int> rc = fluid->wait(kBounded);
-  ASSERT_TRUE(rc.has_value()) << "bedsimFoam did not exit";
-  EXPECT_NE(*rc, 0);
+  *envelope.mutable_particle_to_fluid() = uniform_input(run.dem.cells() - 1, 0, 0.0, 1.0);
+  run.dem.send_as_dem(envelope);
+  expect_refusal(run.dem, *run.fluid, pb::Error::CODE_BAD_MESSAGE, "voidage");
 }
 
 TEST(FluidErrors, StepOutOfOrderIsRefused) {
   // Scenario: the first ParticleToFluid is for step 5 (steps start at 0). bedsimFoam must
   // refuse it with an Error naming both step numbers and exit non-zero.
   BEDSIM_REQUIRE_FOAM();
-  ScratchDir scratch;
-  FoamCase foam_case(scratch.path(), "demo", CaseSettings{});
-  foam_case.block_mesh();
-  DemDummy dem(scratch.path());
-  auto fluid = start_bedsim_foam(foam_case, dem);
-  dem.handshake();
+  RunningDemo run;
   pb::Envelope envelope;
-  *envelope.mutable_particle_to_fluid() = uniform_input(dem.cells(), 5, 0.0, 1.0);
-  dem.send_as_dem(envelope);
-  const pb::Error error = expect_error_from_fluid(dem);
-  EXPECT_EQ(error.code(), pb::Error::CODE_BAD_MESSAGE);
-  EXPECT_NE(error.message().find("step 5, expected step 0"), std::string::npos) << error.message();
-  const std::optional<int> rc = fluid->wait(kBounded);
-  ASSERT_TRUE(rc.has_value()) << "bedsimFoam did not exit";
-  EXPECT_NE(*rc, 0);
+  *envelope.mutable_particle_to_fluid() = uniform_input(run.dem.cells(), 5, 0.0, 1.0);
+  run.dem.send_as_dem(envelope);
+  expect_refusal(run.dem, *run.fluid, pb::Error::CODE_BAD_MESSAGE, "step 5, expected step 0");
 }
 
 TEST(FluidErrors, VanishedHubEndsTheRun) {
