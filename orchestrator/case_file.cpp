@@ -126,6 +126,12 @@ RunSettings read_run_settings(const LoadedCase& c) {
     of.number("pressure", 0.0);
     of.number("lattice_spacing", 0.0);
   }
+  // The gas sees the DEM's gravity; bedsim-dem validates dem.gravity, bedsim only reads it.
+  if (const toml::array* g = c.table.at_path("dem.gravity").as_array(); g != nullptr && g->size() == 3) {
+    for (std::size_t d = 0; d < 3; ++d) {
+      if (const auto v = (*g)[d].value<double>()) s.gravity[d] = *v;
+    }
+  }
   // Sub-tables of [fluid] owned by the backends are checked by them.
   for (const char* owned : {"prescribed", "builtin"}) {
     if (const toml::node* n = c.table.at_path(std::string("fluid.") + owned).node()) {

@@ -8,6 +8,7 @@
 // rejects unknown keys in its sections; bedsim rejects unknown sections.
 #pragma once
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,7 @@ struct RunSettings {
   double initial_temperature = 293.15;  // K
   double pressure0 = 101325.0;       // Pa
   double lattice_spacing = 0.0;      // m (0: the backend's default)
+  std::array<double, 3> gravity{0.0, 0.0, -9.81};  // m/s^2, from dem.gravity (bedsim-dem checks it)
 };
 
 /// A loaded case: the parsed table (with overrides applied) and where it came from.

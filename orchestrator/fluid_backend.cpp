@@ -82,8 +82,9 @@ FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
       props << fmt::format("inletTemperature    {:.17g};\n", s.inlet_temperature);
       props << fmt::format("initialTemperature  {:.17g};\n", s.initial_temperature);
       props << fmt::format("pressure0           {:.17g};\n", s.pressure0);
-      props << "molarMass           0.0289647;\n";
-      props << "gravity             (0 0 -9.81);\n";
+      props << "molarMass           0.0289647;  // air\n";
+      props << fmt::format("gravity             ({:.17g} {:.17g} {:.17g});\n", s.gravity[0],
+                           s.gravity[1], s.gravity[2]);
       if (s.lattice_spacing > 0.0) props << fmt::format("latticeSpacing      {:.17g};\n", s.lattice_spacing);
       props.close();
       run_utility({"blockMesh"}, foam, run / "logs" / "blockMesh.log");
@@ -105,7 +106,9 @@ FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
     } else {
       l.argv = solver;
     }
-    l.env = {"WM_PROJECT_DIR=/usr/share/openfoam"};
+    // OpenFOAM reads its etc/ files before main(); waiting MPI ranks yield their core instead of
+    // spinning (the machines are small and shared).
+    l.env = {"WM_PROJECT_DIR=/usr/share/openfoam", "OMPI_MCA_mpi_yield_when_idle=1"};
     return l;
   }
   throw std::runtime_error("fluid backend '" + s.backend + "' is not available in this build");
