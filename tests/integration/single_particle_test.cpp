@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <regex>
+#include <stdexcept>
 
 #include "support/process_runner.hpp"
 
@@ -12,10 +12,10 @@ namespace {
 
 /// A value from `bedsim-dem shape` JSON output.
 double json_number(const std::string& json, const std::string& key) {
-  const std::regex re("\"" + key + "\": ([-0-9.eE+]+)");
-  std::smatch m;
-  if (!std::regex_search(json, m, re)) throw std::runtime_error("no " + key + " in " + json);
-  return std::stod(m[1]);
+  const std::string quoted = "\"" + key + "\":";
+  const std::size_t at = json.find(quoted);
+  if (at == std::string::npos) throw std::runtime_error("no " + key + " in " + json);
+  return std::stod(json.substr(at + quoted.size()));
 }
 
 // Air properties of MODEL.md section 4, written out here independently of the backend.
