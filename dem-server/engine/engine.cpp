@@ -63,6 +63,7 @@ Engine::Engine(std::vector<Material> materials, std::vector<ParticleType> types,
     }
   }
   if (settings_.skin <= 0.0) settings_.skin = 0.1 * r_min;
+  max_skin_ = r_min;
   settings_.particle_particle.derive();
   settings_.particle_wall.derive();
   thread_stats_.resize(static_cast<std::size_t>(omp_get_max_threads()));
@@ -180,7 +181,14 @@ void Engine::compute_forces(bool rebuild) {
 void Engine::rebuild_list() {
   std::swap(list_, old_list_);
   std::swap(pair_state_, old_pair_state_);
-  list_.build(p_.x, radius_, settings_.skin, settings_.domain_lo, settings_.domain_hi);
+  // The skin grows with the fastest particle so that a pouring bed is not rebuilt every other
+  // step: at least settings().skin, enough for about 10 steps of the fastest particle, at most
+  // the smallest semi-axis (beyond that the list would hold too many pairs).
+  double v2 = 0.0;
+  for (const Vec3& v : p_.v) v2 = std::max(v2, v.squaredNorm());
+  const double skin = std::clamp(20.0 * std::sqrt(v2) * settings_.dt, settings_.skin,
+                                 std::max(settings_.skin, max_skin_));
+  list_.build(p_.x, radius_, skin, settings_.domain_lo, settings_.domain_hi);
   NeighborList::transfer(old_list_, old_pair_state_, list_, pair_state_, PairState{});
   pair_result_.assign(list_.pair_count(), PairResult{});
   ++counters_.list_builds;

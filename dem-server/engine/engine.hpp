@@ -216,6 +216,7 @@ class Engine {
   EngineCounters counters_;
   std::vector<NarrowPhaseStats> thread_stats_;
 
+  double max_skin_ = 0.0;          // the adaptive skin's upper bound, m
   std::uint64_t clock_steps_ = 0;  // steps since the clock started
   std::uint64_t steps_ = 0;
   bool forces_ready_ = false;
