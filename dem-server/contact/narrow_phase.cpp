@@ -75,11 +75,35 @@ bool homotopy(const Shape& A, const Shape& B, const PairPotential& P, double len
   return ok && normals_oppose(res.at);
 }
 
-// Writes the contact from the midway point x (A's frame) with its evaluation e; H (may be
-// null) are Hessians near x, used to start the ray casts and to weigh the warm start.
+// Smallest curvature (1/m) of a level surface with Hessian H and gradient g across the unit
+// normal n: the smaller eigenvalue of H projected on the tangent plane, over |g|.
+double smallest_tangential_curvature(const Mat3& H, const Vec3& g, const Vec3& n) {
+  const Vec3 helper = std::fabs(n[0]) < 0.6 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
+  const Vec3 t1 = n.cross(helper).normalized(), t2 = n.cross(t1);
+  const double m11 = t1.dot(H * t1), m22 = t2.dot(H * t2), m12 = t1.dot(H * t2);
+  const double mean = 0.5 * (m11 + m22), dif = 0.5 * (m11 - m22);
+  return (mean - std::sqrt(dif * dif + m12 * m12)) / g.norm();
+}
+
+// Writes the contact from the midway point x (A's frame) with its evaluation e and returns the
+// status (touching: x is inside both). H (may be null): Hessians near x, for the ray casts and
+// to weigh the warm start.
+//
+// The overlap along the midway normal n through x is the sum of two depths, one per particle.
+// Where the particle is curved at the contact (its support point s(n) lies on, or within
+// 0.1 L of, the line through x along n), its depth is the distance from x to its support
+// plane n . y = h(n): exact at the deepest point, stationary in n. A ray cast along n to its
+// surface would land beside the deepest point (the midway point of homothetic level sets sits
+// off the line through the deepest points) and come up short by up to ~1 % at overlaps of 2 %
+// of the size. Where it is flat (a face, or a straight side: the support point jumps across
+// the flat for a tilt of n as small as the solver's tolerance), the plane would move by that
+// jump times the tilt, and the ray cast, exact to second order in the tilt, is used instead.
+// The contact point is midway through the overlap: beside the deepest point of a curved
+// particle (an edge on a face touches at the edge), on the line through x between two flats.
+// docs/contact.md, "Overlap".
 ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, double mu, double kappa,
-                     const PairEval& e, const PairHessians* H, bool touching, double ray_tol,
-                     WarmStart& warm, ContactPoint& out) {
+                     const PairEval& e, const PairHessians* H, bool touching, double length,
+                     double ray_tol, WarmStart& warm, ContactPoint& out) {
   const Vec3 na = e.grad_a.normalized(), nb = e.grad_b.normalized();
   Vec3 n = na - nb;
   const double nn = n.norm();
@@ -98,31 +122,56 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
     const double kb = (t1.dot(H->b * t1) + t2.dot(H->b * t2)) / e.grad_b.norm();
     if (ka + kb > 0.0) warm.follow_b = std::clamp(kb / (ka + kb), 0.0, 1.0);
   }
+  const Vec3 nb_body = P.rot.transpose() * n;
+  const Vec3 sa = P.a.support(n) - x;                         // from x, A's frame
+  const Vec3 sb = P.pos + P.rot * P.b.support(-nb_body) - x;  // from x
+  double ta = n.dot(sa), tb = -n.dot(sb);                     // to the support planes
   out.normal = pa.rotation * n;
   if (!touching) {
-    // Gap to first order: each G is ~ |grad G| times the distance to its surface.
-    const double gap =
-        e.ga / std::max(e.grad_a.dot(n), 1e-300) + e.gb / std::max(-e.grad_b.dot(n), 1e-300);
-    out.point = pa.position + pa.rotation * x;
-    out.overlap = -gap;
+    out.overlap = ta + tb;
+    out.point = pa.position + pa.rotation * (x + (0.5 * (ta - tb)) * n);
     return ContactStatus::Separated;
   }
-  // Overlap by ray casts along the normal from the midway point (inside both) to each
-  // surface; the contact point is midway between the two surface points.
-  const double ca = H ? std::max(0.0, n.dot(H->a * n)) : 0.0;
-  const double cb = H ? std::max(0.0, n.dot(H->b * n)) : 0.0;
-  const double ta = ray_to_surface(P.a, x, n, e.ga, e.grad_a.dot(n), ca, ray_tol);
-  const Vec3 nb_body = P.rot.transpose() * n;
-  const double tb = ray_to_surface(P.b, P.to_b(x), -nb_body, e.gb, -e.grad_b.dot(n), cb, ray_tol);
+  // Flat: the level surface through x has a tangential curvature below 0.05 / L in some
+  // direction (a face, a straight side), or the support point lies more than 0.1 L off the
+  // line (it has jumped along a flat).
+  PairHessians here;
+  if (!H) {
+    P.hessians(e, here);
+    H = &here;
+  }
+  const double reach = 0.1 * length, flat_curvature = 0.05 / length;
+  const bool flat_a = (sa - n.dot(sa) * n).norm() > reach ||
+                      smallest_tangential_curvature(H->a, e.grad_a, n) < flat_curvature;
+  const bool flat_b = (sb - n.dot(sb) * n).norm() > reach ||
+                      smallest_tangential_curvature(H->b, e.grad_b, n) < flat_curvature;
+  if (flat_a) {
+    const double ca = H ? std::max(0.0, n.dot(H->a * n)) : 0.0;
+    ta = ray_to_surface(P.a, x, n, e.ga, e.grad_a.dot(n), ca, ray_tol);
+  }
+  if (flat_b) {
+    const double cb = H ? std::max(0.0, n.dot(H->b * n)) : 0.0;
+    tb = ray_to_surface(P.b, P.to_b(x), -nb_body, e.gb, -e.grad_b.dot(n), cb, ray_tol);
+  }
   out.overlap = ta + tb;
-  out.point = pa.position + pa.rotation * (x + (0.5 * (ta - tb)) * n);
+  Vec3 point;
+  if (!flat_a && !flat_b) {
+    point = x + 0.5 * (sa + sb);
+  } else if (!flat_a) {
+    point = x + sa - (0.5 * out.overlap) * n;
+  } else if (!flat_b) {
+    point = x + sb + (0.5 * out.overlap) * n;
+  } else {
+    point = x + (0.5 * (ta - tb)) * n;
+  }
+  out.point = pa.position + pa.rotation * point;
   return ContactStatus::Touching;
 }
 
 ContactStatus finish(const PairPotential& P, const Pose& pa, const MidwayResult& res, bool touching,
-                     double ray_tol, WarmStart& warm, ContactPoint& out) {
+                     double length, double ray_tol, WarmStart& warm, ContactPoint& out) {
   return finish(P, pa, res.x, res.mu, res.kappa, res.at, res.hessians ? &res.hess : nullptr,
-                touching, ray_tol, warm, out);
+                touching, length, ray_tol, warm, out);
 }
 
 ContactStatus sphere_pair(const Shape& A, const Pose& pa, const Shape& B, const Pose& pb,
@@ -181,7 +230,7 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
     if (res.flat) ++stats.flat;
     const bool touching = std::max(res.at.ga, res.at.gb) < 0.0;
     if (touching) ++stats.touching;
-    return finish(P, pa, res, touching, ray_tol, warm, out);
+    return finish(P, pa, res, touching, length, ray_tol, warm, out);
   }
 
   // Fallback: bracket min max(G_A, G_B). Its minimiser lies in {G_A <= Phi(x0)}, a copy of A
@@ -196,41 +245,32 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
   minimise_max_potential(P, around_a ? Vec3::Zero() : P.pos, around_a ? reach_a : reach_b,
                          opt.fallback_tolerance * length, opt.fallback_iterations, mm);
   stats.fallback_iterations += static_cast<std::uint64_t>(mm.iterations);
-  bool touching = mm.upper < 0.0;  // a point inside both: certified
-  const bool apart = mm.lower > 0.0;
-  if (!touching && !apart && !mm.bracketed) {
-    // Undecided: count it, and report the best estimate (touching if the best point is inside
-    // both to within the bracket).
-    ++stats.failures;
-    touching = mm.upper <= 0.5 * (mm.upper - mm.lower);
-  }
-  // Polish: Newton from the fallback's point gives the midway normal; keep it only if it
-  // agrees with the certificate.
+  // min max(G_A, G_B) < 0: a point inside both, touching; > 0: apart; bracketed around 0 to
+  // within the tolerance: grazing, reported as apart. Otherwise the method ran out of
+  // iterations: count a failure and take the support-function depth's sign as the estimate.
   PairEval e;
   P.evaluate(mm.x, e);
+  bool touching = mm.upper < 0.0;
+  if (!touching && !(mm.lower > 0.0) && !mm.bracketed) {
+    ++stats.failures;
+    ContactPoint probe;
+    WarmStart scratch;
+    finish(P, pa, mm.x, 1.0, -1.0, e, nullptr, false, length, ray_tol, scratch, probe);
+    touching = probe.overlap > 0.0;
+  }
+  if (touching) {
+    ++stats.fallback_contact;
+    ++stats.touching;
+  }
+  // Polish: Newton from the fallback's point gives the midway normal; keep it if it agrees.
   const double gna = e.grad_a.norm(), gnb = e.grad_b.norm();
   const double mu_f = gna > 0.0 && gnb > 0.0 ? std::sqrt(gna / gnb) : 1.0;
   if (solve_midway(P, mm.x, mu_f, -1.0, length, mo, res) && normals_oppose(res.at) &&
       ((std::max(res.at.ga, res.at.gb) < 0.0) == touching)) {
     stats.iterations += static_cast<std::uint64_t>(res.iterations);
-    if (touching) {
-      ++stats.fallback_contact;
-      ++stats.touching;
-    }
-    return finish(P, pa, res, touching, ray_tol, warm, out);
+    return finish(P, pa, res, touching, length, ray_tol, warm, out);
   }
-  if (!touching) return finish(P, pa, mm.x, mu_f, -1.0, e, nullptr, false, ray_tol, warm, out);
-  ++stats.fallback_contact;
-  ++stats.touching;
-  if (std::max(e.ga, e.gb) < 0.0) {
-    return finish(P, pa, mm.x, mu_f, -1.0, e, nullptr, true, ray_tol, warm, out);
-  }
-  // Undecided and the best point not inside both: estimate the overlap from the bracket's
-  // middle (each particle penetrated by about -Phi / |grad G| at the minimiser).
-  finish(P, pa, mm.x, mu_f, -1.0, e, nullptr, false, ray_tol, warm, out);
-  const double slope = 0.5 * (gna + gnb);
-  out.overlap = slope > 0.0 ? std::max(0.0, -(mm.upper + mm.lower)) / slope : 0.0;
-  return ContactStatus::Touching;
+  return finish(P, pa, mm.x, mu_f, -1.0, e, nullptr, touching, length, ray_tol, warm, out);
 }
 
 }  // namespace bedsim::dem

@@ -8,8 +8,9 @@
 // Comp. Part. Mech. 4:101-118) on the normalised potentials G = R (F^(1/s1) - 1), solved by
 // damped Newton from the warm start, else from a cold start on the line of centres, else along
 // a homotopy from the equal-volume spheres; if all fail, the ellipsoid-method minimisation of
-// max(G_A, G_B), which cannot fail to bracket the answer. The overlap is measured by two ray
-// casts along the normal through the midway point.
+// max(G_A, G_B), which cannot fail to bracket the answer. The overlap is measured along the
+// midway normal through the midway point: to each particle's support plane where it is
+// curved, by a ray cast where it is flat.
 #pragma once
 
 #include <cstdint>
@@ -87,10 +88,12 @@ struct NarrowPhaseStats {
 
 /// Contact between particles A and B.
 /// [in] A, pa: shape and pose of A; [in] B, pb: of B; [in,out] warm: the pair's warm start
-/// (read if valid, always rewritten); [out] out: on Touching the contact point (midway
-/// between the two surface points along the normal), the unit normal from A into B and the
-/// overlap (m, > 0); on Separated the normal and midway point of the gap and minus a
-/// first-order estimate of the gap as the overlap (<= 0); [in,out] stats; [in] opt.
+/// (read if valid, always rewritten); [out] out: the unit normal n from A into B (the midway
+/// normal), the overlap (m, > 0) along n through the midway point X, the sum of each
+/// particle's depth below X (to its support plane normal to n where the particle is curved,
+/// by a ray cast where it is flat), and the contact point midway between the two surface
+/// points on that line; on Separated the normal, the midpoint between the two support planes
+/// and minus the gap between them as the overlap (<= 0); [in,out] stats; [in] opt.
 /// Never returns Separated for a pair it has not shown to be apart (converged Newton, or the
 /// fallback's bracket); a fallback that cannot decide returns its best estimate and counts a
 /// failure. Pairs whose overlap is below ~ tolerance x L may come back either way.

@@ -247,7 +247,7 @@ void Shape::compute_projected_area_table() {
       const Vec3 n(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi),
                    std::cos(theta));
       area_table_[static_cast<std::size_t>(i) * area_azimuth_ + j] =
-          projected_area_direct(n, area_azimuth_ > 1 ? 1e-6 : 1e-8);
+          projected_area_direct(n, area_azimuth_ > 1 ? 1e-5 : 1e-8);
     }
   }
 }
