@@ -219,7 +219,7 @@ TEST(ShapeGeometry, BoundingRadiusEnclosesEverySurfacePoint) {
   for (const ShapeParams& p : {kPaperCylinder, ShapeParams{1e-3, 2e-3, 3e-3, 20.0, 8.0},
                                ShapeParams{2e-3, 2e-3, 1e-3, 40.0, 2.0}}) {
     const Shape s(p);
-    Vec3 far;
+    Vec3 far = Vec3::Zero();
     const double sampled = testref::surface_max([](const Vec3& x) { return x.norm(); }, p.a, p.b,
                                                 p.c, p.s1, p.s2, far, 120, 10);
     EXPECT_GE(s.bounding_radius(), sampled);
@@ -243,7 +243,7 @@ TEST(ShapeGeometry, SupportPointIsTheFarthestSurfacePointAlongTheDirection) {
       const Vec3 d = Vec3(N(rng), N(rng), N(rng)).normalized();
       const Vec3 x = s.support(d);
       EXPECT_NEAR(testref::inside_outside(x, p.a, p.b, p.c, p.s1, p.s2), 1.0, 1e-13);
-      Vec3 best;
+      Vec3 best = Vec3::Zero();
       const double sampled = testref::surface_max([&](const Vec3& y) { return d.dot(y); }, p.a, p.b,
                                                   p.c, p.s1, p.s2, best, 100, 10);
       EXPECT_GE(d.dot(x), sampled - 1e-15);
