@@ -105,6 +105,7 @@ constexpr double kStepFluid = 2e-5, kTurnFluid = 2e-3;
 std::vector<Case> make_cases(ContactClass cls, bool warm, double step, double turn) {
   std::mt19937_64 rng(42 + static_cast<int>(cls));
   std::vector<Case> cases;
+  cases.reserve(256);
   NarrowPhaseStats stats;
   while (cases.size() < 256) {
     const Pair before = make_pair(cls, rng, 1e-5);
@@ -127,7 +128,7 @@ void run_narrow(benchmark::State& state, ContactClass cls, bool warm, double ste
   const std::vector<Case> cases = make_cases(cls, warm, step, turn);
   NarrowPhaseStats stats;
   std::size_t i = 0;
-  for (auto _ : state) {
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark idiom
     const Case& k = cases[i++ & 255];
     WarmStart w = k.warm;
     ContactPoint cp;
@@ -169,6 +170,7 @@ std::vector<Vec3> potential_points() {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> U(-1.0, 1.0);
   std::vector<Vec3> pts;
+  pts.reserve(256);
   const Shape& s = cylinder();
   // Points within 5 % of the surface, where the solver evaluates.
   while (pts.size() < 256) {
@@ -184,7 +186,7 @@ void BM_PotentialHessian(benchmark::State& state) {
   std::size_t i = 0;
   Vec3 g;
   Mat3 H;
-  for (auto _ : state) {
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark idiom
     benchmark::DoNotOptimize(p.value(pts[i++ & 255], g, H));
     benchmark::DoNotOptimize(g);
     benchmark::DoNotOptimize(H);
@@ -197,7 +199,7 @@ void BM_PotentialGradient(benchmark::State& state) {
   const SuperellipsoidPotential& p = cylinder().potential();
   std::size_t i = 0;
   Vec3 g;
-  for (auto _ : state) {
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark idiom
     benchmark::DoNotOptimize(p.value(pts[i++ & 255], g));
     benchmark::DoNotOptimize(g);
   }
@@ -212,7 +214,7 @@ void BM_PotentialHessianStdPow(benchmark::State& state) {
   std::size_t i = 0;
   Vec3 g;
   Mat3 H;
-  for (auto _ : state) {
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark idiom
     benchmark::DoNotOptimize(p.value(pts[i++ & 255], g, H));
     benchmark::DoNotOptimize(g);
     benchmark::DoNotOptimize(H);
@@ -225,13 +227,14 @@ void BM_SphereAnalytic(benchmark::State& state) {
   std::mt19937_64 rng(3);
   std::normal_distribution<double> N(0.0, 1.0);
   std::vector<Pose> others;
+  others.reserve(256);
   for (int k = 0; k < 256; ++k) {
     others.push_back({Vec3(N(rng), N(rng), N(rng)).normalized() * 1.99e-3, Mat3::Identity()});
   }
   const Pose origin{Vec3::Zero(), Mat3::Identity()};
   NarrowPhaseStats stats;
   std::size_t i = 0;
-  for (auto _ : state) {
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark idiom
     WarmStart w;
     ContactPoint cp;
     benchmark::DoNotOptimize(
@@ -249,6 +252,7 @@ void BM_ObbOverlap(benchmark::State& state) {
   const Shape& s = cylinder();
   const double reach = 2.0 * s.bounding_radius();
   std::vector<Pair> pairs;
+  pairs.reserve(256);
   for (int k = 0; k < 256; ++k) {
     const Vec3 d = Vec3(N(rng), N(rng), N(rng)).normalized() * reach * std::cbrt(U(rng));
     pairs.push_back({{Vec3::Zero(), rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * U(rng))},
@@ -256,7 +260,7 @@ void BM_ObbOverlap(benchmark::State& state) {
   }
   std::vector<std::uint8_t> cached(256, 0);
   std::size_t i = 0, overlaps = 0;
-  for (auto _ : state) {
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark idiom
     const std::size_t k = i++ & 255;
     const bool hit =
         obb_overlap(s.half_extents(), pairs[k].a, s.half_extents(), pairs[k].b, cached[k], 0.0);
@@ -271,11 +275,12 @@ void BM_PlaneContact(benchmark::State& state) {
   std::mt19937_64 rng(9);
   std::normal_distribution<double> N(0.0, 1.0);
   std::vector<Pose> poses;
+  poses.reserve(256);
   for (int k = 0; k < 256; ++k) {
     poses.push_back({Vec3(0, 0, 1e-3), rotation(Vec3(N(rng), N(rng), N(rng)), 3.0)});
   }
   std::size_t i = 0;
-  for (auto _ : state) {
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark idiom
     ContactPoint cp;
     benchmark::DoNotOptimize(
         plane_contact(cylinder(), poses[i++ & 255], Vec3::Zero(), Vec3::UnitZ(), cp));
@@ -288,11 +293,12 @@ void BM_CylinderInsideContact(benchmark::State& state) {
   std::mt19937_64 rng(11);
   std::normal_distribution<double> N(0.0, 1.0);
   std::vector<Pose> poses;
+  poses.reserve(256);
   for (int k = 0; k < 256; ++k) {
     poses.push_back({Vec3(0.0385, 0, 0), rotation(Vec3(N(rng), N(rng), N(rng)), 3.0)});
   }
   std::size_t i = 0;
-  for (auto _ : state) {
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark idiom
     ContactPoint cp;
     benchmark::DoNotOptimize(cylinder_inside_contact(cylinder(), poses[i++ & 255], Vec3::Zero(),
                                                      Vec3::UnitZ(), 0.04, cp));

@@ -8,7 +8,7 @@ namespace {
 // Cholesky factor of a symmetric positive definite 3x3 matrix (lower triangle, reciprocal
 // diagonal). Plain code: Eigen's LLT is general-purpose and several times slower at 3x3.
 struct Cholesky3 {
-  double l00, l10, l11, l20, l21, l22;  // l_ii stored as 1/l_ii
+  double l00 = 0.0, l10 = 0.0, l11 = 0.0, l20 = 0.0, l21 = 0.0, l22 = 0.0;  // l_ii as 1/l_ii
 
   bool factor(const Mat3& m) {
     const double d0 = m(0, 0);
@@ -37,15 +37,11 @@ struct Cholesky3 {
   }
 };
 
-// Tangential curvature x L below which a contact counts as flat (a face, or a side along its
-// straight direction): the curvature of a blocky face grows like (distance/size)^(s1-2).
-constexpr double kFlatCurvature = 0.05;
-
 struct Residual {
-  Vec3 r1;
-  double r2;
-  double merit;
-  double e_n, e_g;
+  Vec3 r1 = Vec3::Zero();
+  double r2 = 0.0;
+  double merit = 0.0;
+  double e_n = 0.0, e_g = 0.0;
 };
 
 Residual residual(const PairEval& e, double mu, double inv_len) {

@@ -11,6 +11,10 @@
 
 namespace bedsim::dem {
 
+/// Tangential curvature x L below which a contact surface counts as flat (a face, or a side
+/// along its straight direction): a blocky face curves like (distance/size)^(s1-2).
+constexpr double kFlatCurvature = 0.05;
+
 struct MidwayOptions {
   double tol_normal;   ///< accept when e_n <= tol_normal and e_g <= tol_normal ...
   double tol_overlap;  ///< ... and the predicted overlap error <= tol_overlap (m)

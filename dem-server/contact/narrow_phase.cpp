@@ -75,14 +75,16 @@ bool homotopy(const Shape& A, const Shape& B, const PairPotential& P, double len
   return ok && normals_oppose(res.at);
 }
 
-// Smallest curvature (1/m) of a level surface with Hessian H and gradient g across the unit
-// normal n: the smaller eigenvalue of H projected on the tangent plane, over |g|.
-double smallest_tangential_curvature(const Mat3& H, const Vec3& g, const Vec3& n) {
-  const Vec3 helper = std::fabs(n[0]) < 0.6 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
-  const Vec3 t1 = n.cross(helper).normalized(), t2 = n.cross(t1);
+// Curvatures (1/m) of a level surface with Hessian H and gradient g across the unit normal n,
+// from H projected on the tangent plane (t1, t2): the mean and the smaller principal one.
+struct Curvatures {
+  double mean, smallest;
+};
+Curvatures tangential_curvatures(const Mat3& H, const Vec3& g, const Vec3& t1, const Vec3& t2) {
+  const double inv = 1.0 / g.norm();
   const double m11 = t1.dot(H * t1), m22 = t2.dot(H * t2), m12 = t1.dot(H * t2);
   const double mean = 0.5 * (m11 + m22), dif = 0.5 * (m11 - m22);
-  return (mean - std::sqrt(dif * dif + m12 * m12)) / g.norm();
+  return {mean * inv, (mean - std::sqrt(dif * dif + m12 * m12)) * inv};
 }
 
 // Writes the contact from the midway point x (A's frame) with its evaluation e and returns the
@@ -113,44 +115,54 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
   warm.x_body_b = P.to_b(x);
   warm.mu = mu;
   warm.valid = true;
-  if (H) {
-    // A contact point moves with the more sharply curved surface: for two spheres it
-    // follows B by r_A / (r_A + r_B) = kappa_B / (kappa_A + kappa_B) when B slides on A.
-    const Vec3 helper = std::fabs(n[0]) < 0.6 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
-    const Vec3 t1 = n.cross(helper).normalized(), t2 = n.cross(t1);
-    const double ka = (t1.dot(H->a * t1) + t2.dot(H->a * t2)) / e.grad_a.norm();
-    const double kb = (t1.dot(H->b * t1) + t2.dot(H->b * t2)) / e.grad_b.norm();
-    if (ka + kb > 0.0) warm.follow_b = std::clamp(kb / (ka + kb), 0.0, 1.0);
-  }
   const Vec3 nb_body = P.rot.transpose() * n;
-  const Vec3 sa = P.a.support(n) - x;                         // from x, A's frame
-  const Vec3 sb = P.pos + P.rot * P.b.support(-nb_body) - x;  // from x
-  double ta = n.dot(sa), tb = -n.dot(sb);                     // to the support planes
   out.normal = pa.rotation * n;
   if (!touching) {
-    out.overlap = ta + tb;
-    out.point = pa.position + pa.rotation * (x + (0.5 * (ta - tb)) * n);
+    // The two support planes normal to n and the gap between them.
+    const double ha = P.a.support_value(n), hb = P.b.support_value(-nb_body);
+    const double np = n.dot(P.pos);
+    out.overlap = ha + hb - np;
+    out.point = pa.position + pa.rotation * (x + (0.5 * (ha - hb + np) - n.dot(x)) * n);
     return ContactStatus::Separated;
   }
-  // Flat: the level surface through x has a tangential curvature below 0.05 / L in some
-  // direction (a face, a straight side), or the support point lies more than 0.1 L off the
-  // line (it has jumped along a flat).
   PairHessians here;
   if (!H) {
     P.hessians(e, here);
     H = &here;
   }
-  const double reach = 0.1 * length, flat_curvature = 0.05 / length;
-  const bool flat_a = (sa - n.dot(sa) * n).norm() > reach ||
-                      smallest_tangential_curvature(H->a, e.grad_a, n) < flat_curvature;
-  const bool flat_b = (sb - n.dot(sb) * n).norm() > reach ||
-                      smallest_tangential_curvature(H->b, e.grad_b, n) < flat_curvature;
+  const Vec3 helper = std::fabs(n[0]) < 0.6 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
+  const Vec3 t1 = n.cross(helper).normalized(), t2 = n.cross(t1);
+  const Curvatures ka = tangential_curvatures(H->a, e.grad_a, t1, t2);
+  const Curvatures kb = tangential_curvatures(H->b, e.grad_b, t1, t2);
+  // A contact point moves with the more sharply curved surface: for two spheres it follows B
+  // by r_A / (r_A + r_B) = kappa_B / (kappa_A + kappa_B) when B slides on A.
+  if (ka.mean + kb.mean > 0.0) {
+    warm.follow_b = std::clamp(kb.mean / (ka.mean + kb.mean), 0.0, 1.0);
+  }
+  // Flat: the level surface through x has a tangential curvature below 0.05 / L in some
+  // direction (a face, a straight side), or its support point lies more than 0.1 L off the
+  // line (it has jumped along a flat). The support point is computed for curved ones only.
+  const double reach = 0.1 * length, flat_curvature = kFlatCurvature / length;
+  Vec3 sa = Vec3::Zero(), sb = Vec3::Zero();  // support points from x, A's frame
+  bool flat_a = ka.smallest < flat_curvature;
+  bool flat_b = kb.smallest < flat_curvature;
+  double ta = 0.0, tb = 0.0;
+  if (!flat_a) {
+    sa = P.a.support(n) - x;
+    ta = n.dot(sa);
+    flat_a = (sa - ta * n).norm() > reach;
+  }
+  if (!flat_b) {
+    sb = P.pos + P.rot * P.b.support(-nb_body) - x;
+    tb = -n.dot(sb);
+    flat_b = (sb + tb * n).norm() > reach;
+  }
   if (flat_a) {
-    const double ca = H ? std::max(0.0, n.dot(H->a * n)) : 0.0;
+    const double ca = std::max(0.0, n.dot(H->a * n));
     ta = ray_to_surface(P.a, x, n, e.ga, e.grad_a.dot(n), ca, ray_tol);
   }
   if (flat_b) {
-    const double cb = H ? std::max(0.0, n.dot(H->b * n)) : 0.0;
+    const double cb = std::max(0.0, n.dot(H->b * n));
     tb = ray_to_surface(P.b, P.to_b(x), -nb_body, e.gb, -e.grad_b.dot(n), cb, ray_tol);
   }
   out.overlap = ta + tb;

@@ -70,7 +70,7 @@ bool obb_overlap(const Vec3& half_a, const Pose& pa, const Vec3& half_b, const P
   // Near-parallel edges make a_i x b_j nearly zero; the epsilon keeps round-off in R from
   // turning such a degenerate axis into a false separation.
   constexpr double kEps = 1e-12;
-  Frame f;
+  Frame f{};
   const Mat3 R = pa.rotation.transpose() * pb.rotation;
   const Vec3 t = pa.rotation.transpose() * (pb.position - pa.position);
   for (int i = 0; i < 3; ++i) {
@@ -86,36 +86,37 @@ bool obb_overlap(const Vec3& half_a, const Pose& pa, const Vec3& half_b, const P
   if (separates(first, f)) return false;
   // All 15 axes in order, written out (the cached one again: cheaper than a test to skip it).
   int k = -1;
-  if (separates(0, f))
+  if (separates(0, f)) {
     k = 0;
-  else if (separates(1, f))
+  } else if (separates(1, f)) {
     k = 1;
-  else if (separates(2, f))
+  } else if (separates(2, f)) {
     k = 2;
-  else if (separates(3, f))
+  } else if (separates(3, f)) {
     k = 3;
-  else if (separates(4, f))
+  } else if (separates(4, f)) {
     k = 4;
-  else if (separates(5, f))
+  } else if (separates(5, f)) {
     k = 5;
-  else if (separates(6, f))
+  } else if (separates(6, f)) {
     k = 6;
-  else if (separates(7, f))
+  } else if (separates(7, f)) {
     k = 7;
-  else if (separates(8, f))
+  } else if (separates(8, f)) {
     k = 8;
-  else if (separates(9, f))
+  } else if (separates(9, f)) {
     k = 9;
-  else if (separates(10, f))
+  } else if (separates(10, f)) {
     k = 10;
-  else if (separates(11, f))
+  } else if (separates(11, f)) {
     k = 11;
-  else if (separates(12, f))
+  } else if (separates(12, f)) {
     k = 12;
-  else if (separates(13, f))
+  } else if (separates(13, f)) {
     k = 13;
-  else if (separates(14, f))
+  } else if (separates(14, f)) {
     k = 14;
+  }
   if (k < 0) return true;
   cached_axis = static_cast<std::uint8_t>(k);
   return false;

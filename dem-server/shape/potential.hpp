@@ -78,7 +78,7 @@ struct SuperellipsoidPotential {
   double value(const Vec3& x, Vec3& grad, PotentialCache& cache) const;
   /// G(x), m, and [out] grad: dG/dx (-). [in] x: body-frame point, m.
   double value(const Vec3& x, Vec3& grad) const {
-    PotentialCache cache;
+    PotentialCache cache{};
     return value(x, grad, cache);
   }
   /// [out] hess: d2G/dx2 (1/m; symmetric positive semi-definite, G is convex) at the point of
@@ -86,7 +86,7 @@ struct SuperellipsoidPotential {
   void hessian(const PotentialCache& cache, Mat3& hess) const;
   /// G(x), m, [out] grad (-), [out] hess (1/m). [in] x: body-frame point, m.
   double value(const Vec3& x, Vec3& grad, Mat3& hess) const {
-    PotentialCache cache;
+    PotentialCache cache{};
     const double g = value(x, grad, cache);
     hessian(cache, hess);
     return g;

@@ -30,11 +30,11 @@ double tanh_sinh(F&& f, double lo, double hi, double rel_tol = 1e-13, int max_le
   };
   double h = 1.0;
   double sum = kHalfPi * f(mid);
-  for (double t = h; t <= kTMax; t += h) sum += pair_term(t);
+  for (int k = 1; k * h <= kTMax; ++k) sum += pair_term(k * h);
   double estimate = half * h * sum;
   for (int level = 1; level <= max_level; ++level) {
     h *= 0.5;
-    for (double t = h; t <= kTMax; t += 2.0 * h) sum += pair_term(t);
+    for (int k = 1; k * h <= kTMax; k += 2) sum += pair_term(k * h);  // the new odd nodes
     const double next = half * h * sum;
     const bool settled = std::fabs(next - estimate) <= rel_tol * std::fabs(next);
     estimate = next;

@@ -10,7 +10,7 @@
 //   delta > 0: the point midway between the two support points is inside both (checked here
 //              with the inequality F < 1 written out): Touching; n is a stationary direction
 //              of the support-function depth, so the penetration depth is delta.
-// Poses: BEDSIM_SWEEP_POSES (default 1e5; 1e4 under AddressSanitizer, where it is ~20x slower).
+// Poses: BEDSIM_SWEEP_POSES (default 1e5: ~1.5 s in Release, ~9 s under the sanitizers).
 #include <cmath>
 #include <cstdlib>
 #include <random>
@@ -32,11 +32,7 @@ double frac(std::uint64_t count, std::uint64_t total) {
 
 int sweep_poses() {
   if (const char* env = std::getenv("BEDSIM_SWEEP_POSES")) return std::max(100, std::atoi(env));
-#if defined(__SANITIZE_ADDRESS__)
-  return 10000;
-#else
   return 100000;
-#endif
 }
 
 bool inside(const ShapeParams& p, const Pose& pose, const Vec3& x, double slack) {

@@ -24,7 +24,7 @@ constexpr double kNormalTol = 2e-6;
 constexpr double kOverlapTol = 2e-11;  // m
 
 struct Result {
-  ContactStatus status;
+  ContactStatus status = ContactStatus::Separated;
   ContactPoint cp;
   NarrowPhaseStats stats;
 };
@@ -172,14 +172,14 @@ TEST(NarrowPhase, RigidMotionOfThePairLeavesTheContactUnchanged) {
   std::mt19937_64 rng(2);
   std::normal_distribution<double> N(0.0, 1.0);
   std::vector<std::pair<Pose, Pose>> pairs;
-  for (const Known& k : known_configurations(1e-5)) pairs.push_back({at(Vec3::Zero()), k.b});
+  for (const Known& k : known_configurations(1e-5)) pairs.emplace_back(at(Vec3::Zero()), k.b);
   for (int i = 0; i < 50; ++i) {
     const Mat3 Ra = rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * N(rng));
     const Mat3 Rb = rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * N(rng));
     const Vec3 n = Vec3(N(rng), N(rng), N(rng)).normalized();
     const Vec3 pb =
         Ra * cyl.support(Ra.transpose() * n) - Rb * cyl.support(Rb.transpose() * -n) - 2e-5 * n;
-    pairs.push_back({at(Vec3::Zero(), Ra), at(pb, Rb)});
+    pairs.emplace_back(at(Vec3::Zero(), Ra), at(pb, Rb));
   }
   auto inside = [&](const Pose& q, const Vec3& x) {
     return testref::inside_outside(q.rotation.transpose() * (x - q.position), p.a, p.b, p.c, p.s1,
@@ -371,20 +371,22 @@ bool boxes_overlap_by_vertices(const Vec3& ha, const Pose& pa, const Vec3& hb, c
                                double margin) {
   auto corners = [](const Vec3& h, const Pose& p, double m) {
     std::vector<Vec3> v;
+    v.reserve(8);
     for (int i = 0; i < 8; ++i) {
       const Vec3 s(i & 1 ? 1 : -1, i & 2 ? 1 : -1, i & 4 ? 1 : -1);
-      v.push_back(p.position + p.rotation * (s.cwiseProduct(h + Vec3::Constant(m))));
+      v.emplace_back(p.position + p.rotation * (s.cwiseProduct(h + Vec3::Constant(m))));
     }
     return v;
   };
   const std::vector<Vec3> va = corners(ha, pa, margin), vb = corners(hb, pb, margin);
   std::vector<Vec3> axes;
-  for (int i = 0; i < 3; ++i) axes.push_back(pa.rotation.col(i));
-  for (int j = 0; j < 3; ++j) axes.push_back(pb.rotation.col(j));
+  axes.reserve(15);
+  for (int i = 0; i < 3; ++i) axes.emplace_back(pa.rotation.col(i));
+  for (int j = 0; j < 3; ++j) axes.emplace_back(pb.rotation.col(j));
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) {
       const Vec3 c = pa.rotation.col(i).cross(pb.rotation.col(j));
-      if (c.norm() > 1e-9) axes.push_back(c.normalized());
+      if (c.norm() > 1e-9) axes.emplace_back(c.normalized());
     }
   }
   for (const Vec3& L : axes) {
