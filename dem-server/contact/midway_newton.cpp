@@ -60,22 +60,10 @@ Residual residual(const PairEval& e, double mu, double inv_len) {
 // Smallest curvature of M = H_A + mu^2 H_B across the common normal (1/m): where it is ~ 0
 // both surfaces are flat in some tangential direction and the midway point slides freely.
 double tangential_curvature(const PairEval& e, const PairHessians& H, double mu) {
-  const Vec3 na = e.grad_a.normalized(), nb = e.grad_b.normalized();
-  Vec3 n = na - nb;
-  const double nn = n.norm();
-  if (!(nn > 0.0)) return 0.0;
-  n /= nn;
-  const Vec3 helper = std::fabs(n[0]) < 0.6 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
-  const Vec3 t1 = n.cross(helper).normalized();
-  const Vec3 t2 = n.cross(t1);
-  const Mat3 M = H.a + mu * mu * H.b;
-  // The curvature of the potentials relative to their slope: divide by |grad G_A| so the
-  // measure is a curvature of the level surfaces (for a sphere of radius r: 2/r).
-  const double scale = 1.0 / e.grad_a.norm();
-  const double m11 = t1.dot(M * t1) * scale, m22 = t2.dot(M * t2) * scale;
-  const double m12 = t1.dot(M * t2) * scale;
-  const double mean = 0.5 * (m11 + m22), dif = 0.5 * (m11 - m22);
-  return mean - std::sqrt(dif * dif + m12 * m12);
+  // Relative to A's slope, so that it is a curvature of the level surfaces (2/r for two
+  // spheres of radius r).
+  return tangential_curvatures(H.a + mu * mu * H.b, e.grad_a, contact_normal(e, Vec3::UnitZ()))
+      .smallest;
 }
 
 }  // namespace
@@ -159,20 +147,23 @@ bool solve_midway(const PairPotential& P, const Vec3& x0, double mu0, double kap
     if (mu + dmu < 0.1 * mu) dmu = -0.9 * mu;
 
     // Backtracking: full step, then at most 3 halvings; keep the best trial if none passes.
+    // On a plateau of the merit (a flat face or straight side, where the normals differ by a
+    // constant small tilt until an edge is reached) the full step is kept: it crosses the
+    // plateau, where shorter steps and higher damping would crawl.
     double alpha = 1.0;
     Vec3 best_x = x;
     double best_mu = mu;
     PairEval best_e = e;
     Residual best_r = r;
     best_r.merit = INFINITY;
-    bool full_step = false;
+    bool full_step = false, plateau = false;
     for (int k = 0; k < 4; ++k, alpha *= 0.5) {
       const Vec3 xt = x + alpha * dx;
       const double mut = mu + alpha * dmu;
       PairEval et;
       P.evaluate(xt, et);
       const Residual rt = residual(et, mut, inv_len);
-      if (rt.merit < best_r.merit) {
+      if (rt.merit < best_r.merit || (k == 0 && rt.merit <= (1.0 + 1e-6) * r.merit)) {
         best_r = rt;
         best_x = xt;
         best_mu = mut;
@@ -182,12 +173,20 @@ bool solve_midway(const PairPotential& P, const Vec3& x0, double mu0, double kap
         full_step = k == 0;
         break;
       }
+      if (k == 0 && rt.merit <= (1.0 + 1e-6) * r.merit) {
+        plateau = true;
+        break;
+      }
     }
-    lambda = full_step ? std::max(lambda_min, 0.01 * lambda) : std::min(lambda_max, 100.0 * lambda);
-    // No trial improved: reject the step and retry with the raised damping (a shorter, more
-    // gradient-like step), unless the damping is at its cap, where the best trial is kept
-    // anyway so that the iteration can leave a point where it stalls.
-    if (!(best_r.merit < r.merit) && lambda < lambda_max) continue;
+    if (full_step) {
+      lambda = std::max(lambda_min, 0.01 * lambda);
+    } else if (!plateau) {
+      lambda = std::min(lambda_max, 100.0 * lambda);
+      // No trial improved: reject the step and retry with the raised damping (a shorter, more
+      // gradient-like step), unless the damping is at its cap, where the best trial is kept
+      // anyway so that the iteration can leave a point where it stalls.
+      if (!(best_r.merit < r.merit) && lambda < lambda_max) continue;
+    }
     x = best_x;
     e = best_e;
     r = best_r;

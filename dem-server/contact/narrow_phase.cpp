@@ -75,18 +75,6 @@ bool homotopy(const Shape& A, const Shape& B, const PairPotential& P, double len
   return ok && normals_oppose(res.at);
 }
 
-// Curvatures (1/m) of a level surface with Hessian H and gradient g across the unit normal n,
-// from H projected on the tangent plane (t1, t2): the mean and the smaller principal one.
-struct Curvatures {
-  double mean, smallest;
-};
-Curvatures tangential_curvatures(const Mat3& H, const Vec3& g, const Vec3& t1, const Vec3& t2) {
-  const double inv = 1.0 / g.norm();
-  const double m11 = t1.dot(H * t1), m22 = t2.dot(H * t2), m12 = t1.dot(H * t2);
-  const double mean = 0.5 * (m11 + m22), dif = 0.5 * (m11 - m22);
-  return {mean * inv, (mean - std::sqrt(dif * dif + m12 * m12)) * inv};
-}
-
 // Writes the contact from the midway point x (A's frame) with its evaluation e and returns the
 // status (touching: x is inside both). H (may be null): Hessians near x, for the ray casts and
 // to weigh the warm start.
@@ -106,10 +94,7 @@ Curvatures tangential_curvatures(const Mat3& H, const Vec3& g, const Vec3& t1, c
 ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, double mu, double kappa,
                      const PairEval& e, const PairHessians* H, bool touching, double length,
                      double ray_tol, WarmStart& warm, ContactPoint& out) {
-  const Vec3 na = e.grad_a.normalized(), nb = e.grad_b.normalized();
-  Vec3 n = na - nb;
-  const double nn = n.norm();
-  n = nn > 0.0 ? Vec3(n / nn) : Vec3(P.pos.normalized());
+  const Vec3 n = contact_normal(e, P.pos.normalized());
   warm.kappa = kappa;
   warm.x_body_a = x;
   warm.x_body_b = P.to_b(x);
@@ -130,10 +115,8 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
     P.hessians(e, here);
     H = &here;
   }
-  const Vec3 helper = std::fabs(n[0]) < 0.6 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
-  const Vec3 t1 = n.cross(helper).normalized(), t2 = n.cross(t1);
-  const Curvatures ka = tangential_curvatures(H->a, e.grad_a, t1, t2);
-  const Curvatures kb = tangential_curvatures(H->b, e.grad_b, t1, t2);
+  const Curvatures ka = tangential_curvatures(H->a, e.grad_a, n);
+  const Curvatures kb = tangential_curvatures(H->b, e.grad_b, n);
   // A contact point moves with the more sharply curved surface: for two spheres it follows B
   // by r_A / (r_A + r_B) = kappa_B / (kappa_A + kappa_B) when B slides on A.
   if (ka.mean + kb.mean > 0.0) {

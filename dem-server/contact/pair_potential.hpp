@@ -4,6 +4,8 @@
 // Internal to the contact room (narrow_phase.cpp, midway_newton.cpp, minimax_fallback.cpp).
 #pragma once
 
+#include <cmath>
+
 #include "shape/potential.hpp"
 
 namespace bedsim::dem {
@@ -45,6 +47,29 @@ struct PairPotential {
     H.b.noalias() = t * rot.transpose();
   }
 };
+
+/// The contact normal at an evaluation: the bisector of the two unit gradients, from A into B
+/// (the midway conditions make them opposite). [in] fallback: used if they cancel.
+inline Vec3 contact_normal(const PairEval& e, const Vec3& fallback) {
+  const Vec3 n = e.grad_a.normalized() - e.grad_b.normalized();
+  const double nn = n.norm();
+  return nn > 0.0 ? Vec3(n / nn) : fallback;
+}
+
+/// Curvatures (1/m) across the unit normal n of a level surface with Hessian H and gradient g:
+/// the mean and the smaller principal one of H projected on the tangent plane, over |g| (for a
+/// sphere of radius r, G = signed distance: 1/r and 1/r).
+struct Curvatures {
+  double mean, smallest;
+};
+inline Curvatures tangential_curvatures(const Mat3& H, const Vec3& g, const Vec3& n) {
+  const Vec3 helper = std::fabs(n[0]) < 0.6 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
+  const Vec3 t1 = n.cross(helper).normalized(), t2 = n.cross(t1);
+  const double inv = 1.0 / g.norm();
+  const double m11 = t1.dot(H * t1), m22 = t2.dot(H * t2), m12 = t1.dot(H * t2);
+  const double mean = 0.5 * (m11 + m22), dif = 0.5 * (m11 - m22);
+  return {mean * inv, (mean - std::sqrt(dif * dif + m12 * m12)) * inv};
+}
 
 /// Distance t >= 0 along the unit direction d from x, a point inside, to the surface G = 0 of
 /// `p` (x, d in p's body frame; 0 when x is not inside). g(t) = G(x + t d) is convex; the first
