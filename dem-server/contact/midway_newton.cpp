@@ -62,8 +62,9 @@ Residual residual(const PairEval& e, double mu, double inv_len) {
 double tangential_curvature(const PairEval& e, const PairHessians& H, double mu) {
   // Relative to A's slope, so that it is a curvature of the level surfaces (2/r for two
   // spheres of radius r).
-  return tangential_curvatures(H.a + mu * mu * H.b, e.grad_a, contact_normal(e, Vec3::UnitZ()))
-      .smallest;
+  Vec3 t1, t2;
+  tangent_basis(contact_normal(e, Vec3::UnitZ()), t1, t2);
+  return tangential_curvatures(H.a + mu * mu * H.b, e.grad_a, t1, t2).smallest;
 }
 
 }  // namespace

@@ -115,8 +115,10 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
     P.hessians(e, here);
     H = &here;
   }
-  const Curvatures ka = tangential_curvatures(H->a, e.grad_a, n);
-  const Curvatures kb = tangential_curvatures(H->b, e.grad_b, n);
+  Vec3 t1, t2;
+  tangent_basis(n, t1, t2);
+  const Curvatures ka = tangential_curvatures(H->a, e.grad_a, t1, t2);
+  const Curvatures kb = tangential_curvatures(H->b, e.grad_b, t1, t2);
   // A contact point moves with the more sharply curved surface: for two spheres it follows B
   // by r_A / (r_A + r_B) = kappa_B / (kappa_A + kappa_B) when B slides on A.
   if (ka.mean + kb.mean > 0.0) {

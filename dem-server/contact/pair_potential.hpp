@@ -56,17 +56,24 @@ inline Vec3 contact_normal(const PairEval& e, const Vec3& fallback) {
   return nn > 0.0 ? Vec3(n / nn) : fallback;
 }
 
-/// Curvatures (1/m) across the unit normal n of a level surface with Hessian H and gradient g:
-/// the mean and the smaller principal one of H projected on the tangent plane, over |g| (for a
-/// sphere of radius r, G = signed distance: 1/r and 1/r).
+/// An orthonormal basis (t1, t2) of the plane normal to the unit n.
+inline void tangent_basis(const Vec3& n, Vec3& t1, Vec3& t2) {
+  const Vec3 helper = std::fabs(n[0]) < 0.6 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
+  t1 = n.cross(helper).normalized();
+  t2 = n.cross(t1);
+}
+
+/// Curvatures (1/m) across the normal of a level surface with Hessian H and gradient g: the
+/// mean and the smaller principal one of H projected on the tangent plane (t1, t2), over |g|
+/// (for a sphere of radius r with G the signed distance: 1/r and 1/r).
 struct Curvatures {
   double mean, smallest;
 };
-inline Curvatures tangential_curvatures(const Mat3& H, const Vec3& g, const Vec3& n) {
-  const Vec3 helper = std::fabs(n[0]) < 0.6 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
-  const Vec3 t1 = n.cross(helper).normalized(), t2 = n.cross(t1);
+inline Curvatures tangential_curvatures(const Mat3& H, const Vec3& g, const Vec3& t1,
+                                        const Vec3& t2) {
+  const Vec3 h1 = H * t1, h2 = H * t2;
+  const double m11 = t1.dot(h1), m22 = t2.dot(h2), m12 = t2.dot(h1);
   const double inv = 1.0 / g.norm();
-  const double m11 = t1.dot(H * t1), m22 = t2.dot(H * t2), m12 = t1.dot(H * t2);
   const double mean = 0.5 * (m11 + m22), dif = 0.5 * (m11 - m22);
   return {mean * inv, (mean - std::sqrt(dif * dif + m12 * m12)) * inv};
 }
