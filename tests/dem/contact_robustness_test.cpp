@@ -10,7 +10,7 @@
 //   delta > 0: the point midway between the two support points is inside both (checked here
 //              with the inequality F < 1 written out): Touching; n is a stationary direction
 //              of the support-function depth, so the penetration depth is delta.
-// Poses: BEDSIM_SWEEP_POSES (default 1e5: ~1.5 s in Release, ~9 s under the sanitizers).
+// Poses: BEDSIM_SWEEP_POSES (default 1e5: ~1.2 s in Release, ~5 s under the sanitizers).
 #include <cmath>
 #include <cstdlib>
 #include <random>
