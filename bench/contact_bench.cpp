@@ -180,45 +180,37 @@ std::vector<Vec3> potential_points() {
   return pts;
 }
 
-void BM_PotentialHessian(benchmark::State& state) {
+template <bool kHessian>
+void run_potential(benchmark::State& state, const SuperellipsoidPotential& p) {
   const std::vector<Vec3> pts = potential_points();
-  const SuperellipsoidPotential& p = cylinder().potential();
   std::size_t i = 0;
   Vec3 g;
   Mat3 H;
   for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark idiom
-    benchmark::DoNotOptimize(p.value(pts[i++ & 255], g, H));
+    if constexpr (kHessian) {
+      benchmark::DoNotOptimize(p.value(pts[i++ & 255], g, H));
+      benchmark::DoNotOptimize(H);
+    } else {
+      benchmark::DoNotOptimize(p.value(pts[i++ & 255], g));
+    }
     benchmark::DoNotOptimize(g);
-    benchmark::DoNotOptimize(H);
   }
+}
+
+void BM_PotentialHessian(benchmark::State& state) {
+  run_potential<true>(state, cylinder().potential());
 }
 BENCHMARK(BM_PotentialHessian);
 
 void BM_PotentialGradient(benchmark::State& state) {
-  const std::vector<Vec3> pts = potential_points();
-  const SuperellipsoidPotential& p = cylinder().potential();
-  std::size_t i = 0;
-  Vec3 g;
-  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark idiom
-    benchmark::DoNotOptimize(p.value(pts[i++ & 255], g));
-    benchmark::DoNotOptimize(g);
-  }
+  run_potential<false>(state, cylinder().potential());
 }
 BENCHMARK(BM_PotentialGradient);
 
 void BM_PotentialHessianStdPow(benchmark::State& state) {
   // The same shape with s1 = 20 + 1e-12: no integer fast path, every power through std::pow.
-  const std::vector<Vec3> pts = potential_points();
-  const SuperellipsoidPotential p =
-      SuperellipsoidPotential::make(1e-3, 1e-3, 3e-3, 20.0 + 1e-12, 2.0, 1.6e-3);
-  std::size_t i = 0;
-  Vec3 g;
-  Mat3 H;
-  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark idiom
-    benchmark::DoNotOptimize(p.value(pts[i++ & 255], g, H));
-    benchmark::DoNotOptimize(g);
-    benchmark::DoNotOptimize(H);
-  }
+  run_potential<true>(state,
+                      SuperellipsoidPotential::make(1e-3, 1e-3, 3e-3, 20.0 + 1e-12, 2.0, 1.6e-3));
 }
 BENCHMARK(BM_PotentialHessianStdPow);
 

@@ -42,6 +42,17 @@ Pose at(const Vec3& x, const Mat3& R = Mat3::Identity()) {
   return Pose{x, R};
 }
 
+// A random pose of the pair whose support points for the normals n and -n (n random) are d
+// apart along n: overlapping by d (d > 0) or separated by -d. The sweep's construction.
+std::pair<Pose, Pose> kissing_pose(const Shape& A, const Shape& B, double d, std::mt19937_64& rng) {
+  std::normal_distribution<double> N(0.0, 1.0);
+  const Mat3 Ra = rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * N(rng));
+  const Mat3 Rb = rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * N(rng));
+  const Vec3 n = Vec3(N(rng), N(rng), N(rng)).normalized();
+  const Vec3 xb = Ra * A.support(Ra.transpose() * n) - Rb * B.support(Rb.transpose() * -n) - d * n;
+  return {at(Vec3::Zero(), Ra), at(xb, Rb)};
+}
+
 TEST(NarrowPhase, SpheresThroughTheGeneralSolverMatchTheClosedForm) {
   // Super-ellipsoid spheres (s1 = s2 = 2, a = b = c) of radii 1 and 1.7 mm at random
   // relative positions with overlaps 1e-7 to 1e-4 m, solved by the midway-point Newton
@@ -173,14 +184,7 @@ TEST(NarrowPhase, RigidMotionOfThePairLeavesTheContactUnchanged) {
   std::normal_distribution<double> N(0.0, 1.0);
   std::vector<std::pair<Pose, Pose>> pairs;
   for (const Known& k : known_configurations(1e-5)) pairs.emplace_back(at(Vec3::Zero()), k.b);
-  for (int i = 0; i < 50; ++i) {
-    const Mat3 Ra = rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * N(rng));
-    const Mat3 Rb = rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * N(rng));
-    const Vec3 n = Vec3(N(rng), N(rng), N(rng)).normalized();
-    const Vec3 pb =
-        Ra * cyl.support(Ra.transpose() * n) - Rb * cyl.support(Rb.transpose() * -n) - 2e-5 * n;
-    pairs.emplace_back(at(Vec3::Zero(), Ra), at(pb, Rb));
-  }
+  for (int i = 0; i < 50; ++i) pairs.push_back(kissing_pose(cyl, cyl, 2e-5, rng));
   auto inside = [&](const Pose& q, const Vec3& x) {
     return testref::inside_outside(q.rotation.transpose() * (x - q.position), p.a, p.b, p.c, p.s1,
                                    p.s2) < 1.0 + 1e-9;
@@ -210,14 +214,9 @@ TEST(NarrowPhase, SwappingTheParticlesFlipsTheNormal) {
   std::mt19937_64 rng(3);
   std::normal_distribution<double> N(0.0, 1.0);
   for (int i = 0; i < 100; ++i) {
-    const Mat3 Ra = rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * N(rng));
-    const Mat3 Rb = rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * N(rng));
-    const Vec3 n = Vec3(N(rng), N(rng), N(rng)).normalized();
-    const Pose pa = at(Vec3::Zero(), Ra);
-    const Pose pb =
-        at(Ra * cyl.support(Ra.transpose() * n) - Rb * ell.support(Rb.transpose() * -n) - 1e-5 * n,
-           Rb);
-    const Result ab = solve(cyl, pa, ell, pb), ba = solve(ell, pb, cyl, pa);
+    const auto [pa, pb] = kissing_pose(cyl, ell, 1e-5, rng);
+    const Result ab = solve(cyl, pa, ell, pb);
+    const Result ba = solve(ell, pb, cyl, pa);
     ASSERT_EQ(ab.status, ContactStatus::Touching);
     ASSERT_EQ(ba.status, ContactStatus::Touching);
     EXPECT_NEAR(ab.cp.overlap, ba.cp.overlap, kOverlapTol);
@@ -305,13 +304,8 @@ TEST(NarrowPhase, FallbackAgreesWithNewton) {
   NarrowPhaseStats fb_stats;
   int touching = 0;
   for (int i = 0; i < 200; ++i) {
-    const Mat3 Ra = rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * N(rng));
-    const Mat3 Rb = rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * N(rng));
-    const Vec3 n = Vec3(N(rng), N(rng), N(rng)).normalized();
     const double d = i % 2 ? 1e-6 + std::fabs(U(rng)) : -1e-6 - std::fabs(U(rng));
-    const Pose pa = at(Vec3::Zero(), Ra);
-    const Pose pb = at(
-        Ra * cyl.support(Ra.transpose() * n) - Rb * cyl.support(Rb.transpose() * -n) - d * n, Rb);
+    const auto [pa, pb] = kissing_pose(cyl, cyl, d, rng);
     const Result newton = solve(cyl, pa, cyl, pb);
     ContactPoint cp;
     WarmStart w;
@@ -344,13 +338,7 @@ TEST(NarrowPhase, HomotopyRescuesMostFailedColdStarts) {
   int found = 0, rescued = 0, tried = 0;
   while (found < 20 && tried < 200000) {
     ++tried;
-    const Mat3 Ra = rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * N(rng));
-    const Mat3 Rb = rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * N(rng));
-    const Vec3 n = Vec3(N(rng), N(rng), N(rng)).normalized();
-    const Pose pa = at(Vec3::Zero(), Ra);
-    const Pose pb =
-        at(Ra * cyl.support(Ra.transpose() * n) - Rb * cyl.support(Rb.transpose() * -n) - 2e-5 * n,
-           Rb);
+    const auto [pa, pb] = kissing_pose(cyl, cyl, 2e-5, rng);
     const Result r = solve(cyl, pa, cyl, pb);
     if (r.stats.homotopy == 0) continue;
     ++found;

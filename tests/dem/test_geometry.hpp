@@ -34,27 +34,26 @@ inline Vec3 radial_surface_point(double theta, double phi, double a, double b, d
 inline void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
   x.assign(n, 0.0);
   w.assign(n, 0.0);
-  for (int i = 0; i < n; ++i) {
-    double z = std::cos(kPi * (i + 0.75) / (n + 0.5));
-    for (int it = 0; it < 100; ++it) {
-      double p0 = 1.0, p1 = z;
-      for (int k = 2; k <= n; ++k) {
-        const double p2 = ((2.0 * k - 1.0) * z * p1 - (k - 1.0) * p0) / k;
-        p0 = p1;
-        p1 = p2;
-      }
-      const double dp = n * (z * p1 - p0) / (z * z - 1.0);
-      const double dz = p1 / dp;
-      z -= dz;
-      if (std::fabs(dz) < 1e-16) break;
-    }
+  // P_n(z) and P_n'(z) by the three-term recurrence.
+  auto legendre = [n](double z, double& p, double& dp) {
     double p0 = 1.0, p1 = z;
     for (int k = 2; k <= n; ++k) {
       const double p2 = ((2.0 * k - 1.0) * z * p1 - (k - 1.0) * p0) / k;
       p0 = p1;
       p1 = p2;
     }
-    const double dp = n * (z * p1 - p0) / (z * z - 1.0);
+    p = p1;
+    dp = n * (z * p1 - p0) / (z * z - 1.0);
+  };
+  for (int i = 0; i < n; ++i) {
+    double z = std::cos(kPi * (i + 0.75) / (n + 0.5)), p = 0.0, dp = 1.0;
+    for (int it = 0; it < 100; ++it) {
+      legendre(z, p, dp);
+      const double dz = p / dp;
+      z -= dz;
+      if (std::fabs(dz) < 1e-16) break;
+    }
+    legendre(z, p, dp);
     x[i] = z;
     w[i] = 2.0 / ((1.0 - z * z) * dp * dp);
   }
