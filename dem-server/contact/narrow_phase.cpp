@@ -75,6 +75,75 @@ bool homotopy(const Shape& A, const Shape& B, const PairPotential& P, double len
   return ok && normals_oppose(res.at);
 }
 
+// The tangential Hessian of a support function at direction n (A's frame): the radii of
+// curvature of the surface at the support point, |grad G| (P H P)^-1 in the tangent basis
+// (t1, t2) of n, from differentiating grad G(s) = lambda n, G(s) = 0. [in] H, grad: Hessian
+// and gradient of G at the support point (A's frame). False if the surface is flat there.
+bool support_hessian(const Mat3& H, const Vec3& grad, const Vec3& t1, const Vec3& t2,
+                     double length, Eigen::Matrix2d& W) {
+  Eigen::Matrix2d M;
+  M << t1.dot(H * t1), t1.dot(H * t2), t2.dot(H * t1), t2.dot(H * t2);
+  // Flat at the support point (a face, a straight side: a tangential curvature below
+  // kFlatCurvature / L, the midway solver's own criterion): the support point runs across the
+  // flat for tilts below any tolerance and the common normal is ill-posed; the caller keeps
+  // the midway point's result there.
+  const double g = grad.norm();
+  const double half_trace = 0.5 * M.trace();
+  const double smallest = half_trace - std::sqrt(std::max(0.0, half_trace * half_trace - M.determinant()));
+  if (!(smallest > kFlatCurvature / length * g)) return false;
+  W = g * M.inverse();
+  return true;
+}
+
+// Refines the contact normal of two curved surfaces from the midway normal to the common
+// normal: the direction n* that makes the support-function overlap
+//   D(n) = h_A(n) + h_B(-n) = n . (s_A(n) - s_B(-n))
+// stationary on the unit sphere, where the two support points lie on one line along n*. By the
+// envelope theorem dD/dx_B = -n* and dD/dtheta_B = -(s_B - x_B) x n*: a spring force k D n*
+// through the support points is then the gradient of the elastic energy k D^2 / 2, and a
+// collision with e = 1 returns the energy it took (the midway normal is off by O(D kappa) and
+// leaks energy at curved contacts: an ellipsoid pair lost 0.2 % per impact).
+// Newton on the sphere: g = P (s_A - s_B), Riemannian Hessian W_A + W_B - D I. Usually one or
+// two steps from the midway normal, one from the last step's common normal. The result does
+// not depend on the start (the same stationary point, the same flatness test at every
+// iterate), so a warm and a cold solve of one pose agree. [in] P, n0 (A's frame), length,
+// max_iterations; [out] n, sa, sb (A's frame), D. False when a surface is flat at a support
+// point or Newton does not settle: the caller then uses the midway result.
+bool common_normal(const PairPotential& P, const Vec3& n0, double length, int max_iterations,
+                   Vec3& n, Vec3& sa, Vec3& sb, double& D) {
+  n = n0;
+  for (int it = 0; it <= max_iterations; ++it) {
+    const Vec3 nb_body = P.rot.transpose() * n;
+    sa = P.a.support(n);
+    const Vec3 sb_body = P.b.support(-nb_body);
+    sb = P.pos + P.rot * sb_body;
+    const Vec3 d = sa - sb;
+    D = n.dot(d);
+    Vec3 t1, t2;
+    tangent_basis(n, t1, t2);
+    Vec3 grad_a, grad_b_body;
+    Mat3 Ha, Hb_body;
+    P.a.value(sa, grad_a, Ha);
+    P.b.value(sb_body, grad_b_body, Hb_body);
+    const Mat3 Hb = P.rot * Hb_body * P.rot.transpose();
+    Eigen::Matrix2d Wa, Wb;
+    if (!support_hessian(Ha, grad_a, t1, t2, length, Wa) ||
+        !support_hessian(Hb, P.rot * grad_b_body, t1, t2, length, Wb)) {
+      return false;
+    }
+    const Eigen::Vector2d g(t1.dot(d), t2.dot(d));
+    // Support points on one line along n to 1e-9 L: the torque arm is then exact to that.
+    if (g.norm() <= 1e-9 * length) return true;
+    if (it == max_iterations) return false;
+    const Eigen::Matrix2d H = Wa + Wb - D * Eigen::Matrix2d::Identity();
+    if (!(H.determinant() > 0.0) || !(H.trace() > 0.0)) return false;
+    const Eigen::Vector2d step = -H.inverse() * g;
+    if (step.norm() > 0.1) return false;  // far from the start: not this contact's normal
+    n = (n + step(0) * t1 + step(1) * t2).normalized();
+  }
+  return false;
+}
+
 // Writes the contact from the midway point x (A's frame) with its evaluation e and returns the
 // status (touching: x is inside both). H (may be null): Hessians near x, for the ray casts and
 // to weigh the warm start.
@@ -151,6 +220,23 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
     tb = ray_to_surface(P.b, P.to_b(x), -nb_body, e.gb, -e.grad_b.dot(n), cb, ray_tol);
   }
   out.overlap = ta + tb;
+  if (!flat_a && !flat_b) {
+    // Both curved: the common normal, its overlap and the midpoint of its support points. (On
+    // a face or a straight side the support point runs across the flat for tilts of the normal
+    // below any tolerance, the common-normal problem is ill-posed there, and the midway
+    // point's ray casts stay: docs/contact.md.)
+    Vec3 n_star, s_a, s_b;
+    double D = 0.0;
+    if (common_normal(P, n, length, 4, n_star, s_a, s_b, D) && D > 0.0) {
+      out.normal = pa.rotation * n_star;
+      out.overlap = D;
+      out.point = pa.position + pa.rotation * (0.5 * (s_a + s_b));
+      warm.n_body_a = n_star;
+      warm.normal_valid = true;
+      return ContactStatus::Touching;
+    }
+  }
+  warm.normal_valid = false;
   Vec3 point;
   if (!flat_a && !flat_b) {
     point = x + 0.5 * (sa + sb);
@@ -202,6 +288,26 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
   const MidwayOptions mo = midway_options(opt, length, contact_extent(A, B));
   const double ray_tol = opt.ray_tolerance * length;
 
+  // A persisting contact: the common normal from the last one (two unknowns instead of the
+  // midway point's four). D(n) < 0 for any n proves the pair apart (a separating axis).
+  if (warm.normal_valid) {
+    Vec3 n, s_a, s_b;
+    double D = 0.0;
+    if (common_normal(P, warm.n_body_a, length, 3, n, s_a, s_b, D)) {
+      ++stats.common_normal_warm;
+      warm.n_body_a = n;
+      out.normal = pa.rotation * n;
+      out.overlap = D;
+      out.point = pa.position + pa.rotation * (0.5 * (s_a + s_b));
+      if (D > 0.0) {
+        ++stats.touching;
+        return ContactStatus::Touching;
+      }
+      return ContactStatus::Separated;
+    }
+    warm.normal_valid = false;
+  }
+
   MidwayResult res;
   bool ok = false;
   if (warm.valid) {
@@ -227,7 +333,9 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
     if (res.flat) ++stats.flat;
     const bool touching = std::max(res.at.ga, res.at.gb) < 0.0;
     if (touching) ++stats.touching;
-    return finish(P, pa, res, touching, length, ray_tol, warm, out);
+    const ContactStatus st = finish(P, pa, res, touching, length, ray_tol, warm, out);
+    if (warm.normal_valid) ++stats.common_normal;
+    return st;
   }
 
   // Fallback: bracket min max(G_A, G_B). Its minimiser lies in {G_A <= Phi(x0)}, a copy of A

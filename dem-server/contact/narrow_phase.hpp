@@ -32,6 +32,10 @@ struct WarmStart {
   /// Tangential curvature of the contact at the last solve, 1/m (< 0: unknown): lets a
   /// persisting contact be accepted without recomputing Hessians.
   double kappa = -1.0;
+  /// The last common normal (A's body frame) and whether it holds one: a persisting contact
+  /// then re-solves only the two-dimensional common-normal problem from it.
+  Vec3 n_body_a = Vec3::UnitZ();
+  bool normal_valid = false;
 };
 
 /// Tolerances of the narrow phase (docs/contact.md, "Tolerances"). L is the smallest
@@ -68,6 +72,8 @@ struct NarrowPhaseStats {
   std::uint64_t flat = 0;                 ///< converged on a flat contact (face or line)
   std::uint64_t touching = 0;             ///< calls that returned Touching
   std::uint64_t iterations = 0;           ///< Newton iterations, all solves and stages
+  std::uint64_t common_normal_warm = 0;   ///< persisting contacts solved from the last normal
+  std::uint64_t common_normal = 0;        ///< midway results refined to the common normal
   std::uint64_t fallback_iterations = 0;  ///< ellipsoid-method iterations
 
   void add(const NarrowPhaseStats& o) {
@@ -82,6 +88,8 @@ struct NarrowPhaseStats {
     flat += o.flat;
     touching += o.touching;
     iterations += o.iterations;
+    common_normal_warm += o.common_normal_warm;
+    common_normal += o.common_normal;
     fallback_iterations += o.fallback_iterations;
   }
 };

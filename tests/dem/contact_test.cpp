@@ -283,7 +283,8 @@ TEST(NarrowPhase, WarmStartFollowsAPersistingContact) {
     EXPECT_NEAR(cp.overlap / cold.cp.overlap, 1.0, 1e-6);
     EXPECT_LT((cp.normal - cold.cp.normal).norm(), 1e-5);
   }
-  EXPECT_EQ(total.converged_warm, total.calls - 1);
+  // From the warm start: the midway point, or the common normal of the last step.
+  EXPECT_EQ(total.converged_warm + total.common_normal_warm, total.calls - 1);
   EXPECT_EQ(total.fallback, 0u);
   std::printf("persisting contact: %.2f Newton iterations per warm step\n",
               static_cast<double>(total.iterations) / touching);
