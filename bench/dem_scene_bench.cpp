@@ -1,7 +1,7 @@
 // Times the DEM on settled beds of the paper's cylinders (issue: DEM core benchmark).
 //
 //   dem_scene_bench --scene fixed-bed|fluidized-bed [--threads N] [--steps S] [--repeats R]
-//                   [--cache DIR] [--count N]
+//                   [--cache DIR] [--count N] [--heat]
 //
 // The bed is built from the case file (cases/<scene>/<scene>.toml: particles, walls, contact
 // law, time step), poured and settled once, and cached as a checkpoint in --cache (default
@@ -20,20 +20,13 @@
 #include "engine/insertion.hpp"
 #include "io/case_config.hpp"
 #include "io/checkpoint.hpp"
+#include "bench_scene.hpp"
 
 using namespace bedsim::dem;
+using bedsim::bench::load_scene;
 namespace fs = std::filesystem;
 
 namespace {
-
-DemCase load_scene(const std::string& scene, std::size_t count) {
-  const std::string file = std::string(BEDSIM_SOURCE_DIR) + "/cases/" + scene + "/" + scene + ".toml";
-  auto consumed = std::make_shared<bedsim::config::Consumed>();
-  DemCase c = read_dem_case(bedsim::config::load_case(file), file, consumed);
-  if (count > 0) c.insertions.at(0).count = count;
-  c.settings.heat.enabled = false;
-  return c;
-}
 
 std::size_t bytes_per_particle(const Engine& e) {
   Engine::State s;
@@ -63,13 +56,22 @@ int main(int argc, char** argv) {
   app.add_option("--repeats", repeats);
   app.add_option("--cache", cache);
   app.add_option("--count", count, "Particle count (default: the case's)");
+
+  bool with_heat = false;
+  app.add_flag("--heat", with_heat, "Also time the steps with heat transfer on; report the overhead");
   CLI11_PARSE(app, argc, argv);
 
-  const DemCase c = load_scene(scene, count);
+  DemCase heated = load_scene(scene, count);
+  if (with_heat && !heated.settings.heat.enabled) {
+    std::cerr << "the case has heat transfer off: --heat measures nothing\n";
+    return 2;
+  }
+  DemCase c = heated;
+  c.settings.heat.enabled = false;
   const std::size_t n = c.insertions.at(0).count;
   fs::create_directories(cache);
-  const std::string file = fmt::format("{}/{}-{}.state", cache, scene, n);
-  const std::string tag = fmt::format("bench {} {}", scene, n);
+  const std::string file = bedsim::bench::settled_file(cache, scene, n);
+  const std::string tag = bedsim::bench::settled_tag(scene, n);
   omp_set_num_threads(2);
   if (!fs::exists(file)) {
     Engine e = make_engine(c);
@@ -93,12 +95,14 @@ int main(int argc, char** argv) {
   CheckpointExtras extras;
   const Engine::State settled = read_checkpoint(file, tag, extras);
   omp_set_num_threads(threads);
-  std::vector<double> rates, contact_rates, narrow_rates;
-  EngineCounters last;
-  double contacts_per_particle = 0.0, pairs_per_particle = 0.0, box_per_particle = 0.0;
-  std::size_t memory = 0;
-  for (int r = 0; r < repeats; ++r) {
-    Engine e = make_engine(c);
+  struct Timing {
+    std::vector<double> rates, contact_rates, narrow_rates;
+    EngineCounters last;
+    double contacts_per_particle = 0.0, pairs_per_particle = 0.0, box_per_particle = 0.0;
+    std::size_t memory = 0;
+  };
+  auto time_once = [&](const DemCase& scene_case, Timing& t) {
+    Engine e = make_engine(scene_case);
     e.load_state(settled);
     e.step();  // warm caches and the list
     const EngineCounters before = e.counters();
@@ -111,23 +115,29 @@ int main(int argc, char** argv) {
       box += e.counters().box_tests;
     }
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    rates.push_back(static_cast<double>(e.size()) * steps / wall);
-    contact_rates.push_back(static_cast<double>(contacts) / wall);
-    narrow_rates.push_back(static_cast<double>(narrow) / wall);
-    last = e.counters();
-    last.seconds_integration -= before.seconds_integration;
-    last.seconds_list -= before.seconds_list;
-    last.seconds_pairs -= before.seconds_pairs;
-    last.seconds_particles -= before.seconds_particles;
-    contacts_per_particle = static_cast<double>(contacts) / steps / static_cast<double>(e.size());
-    pairs_per_particle = static_cast<double>(e.counters().pairs) / static_cast<double>(e.size());
-    box_per_particle = static_cast<double>(box) / steps / static_cast<double>(e.size());
-    memory = bytes_per_particle(e);
+    t.rates.push_back(static_cast<double>(e.size()) * steps / wall);
+    t.contact_rates.push_back(static_cast<double>(contacts) / wall);
+    t.narrow_rates.push_back(static_cast<double>(narrow) / wall);
+    t.last = e.counters();
+    t.last.seconds_integration -= before.seconds_integration;
+    t.last.seconds_list -= before.seconds_list;
+    t.last.seconds_pairs -= before.seconds_pairs;
+    t.last.seconds_particles -= before.seconds_particles;
+    t.contacts_per_particle = static_cast<double>(contacts) / steps / static_cast<double>(e.size());
+    t.pairs_per_particle = static_cast<double>(e.counters().pairs) / static_cast<double>(e.size());
+    t.box_per_particle = static_cast<double>(box) / steps / static_cast<double>(e.size());
+    t.memory = bytes_per_particle(e);
+  };
+  Timing cold, hot;
+  for (int r = 0; r < repeats; ++r) {
+    time_once(c, cold);
+    if (with_heat) time_once(heated, hot);
   }
   auto median = [](std::vector<double> v) {
     std::sort(v.begin(), v.end());
     return v[v.size() / 2];
   };
+  const EngineCounters& last = cold.last;
   const double total = last.seconds_integration + last.seconds_list + last.seconds_pairs + last.seconds_particles;
   std::cout << fmt::format(
       "scene {} ({} particles, settled in {:.3f} s), {} threads, {} steps x {} repeats\n"
@@ -139,10 +149,18 @@ int main(int argc, char** argv) {
       "walls) {:.1f} %, list rebuilds {:.1f} %, integration {:.1f} %\n"
       "  memory per particle           {} bytes\n"
       "  narrow phase: fallbacks {}, failures {} (cumulative in the last repeat)\n",
-      scene, settled.particles.size(), extras["settle_time"], threads, steps, repeats, median(rates),
-      median(contact_rates), contacts_per_particle, median(narrow_rates), pairs_per_particle,
-      box_per_particle, 100.0 * last.seconds_pairs / total, 100.0 * last.seconds_particles / total,
-      100.0 * last.seconds_list / total, 100.0 * last.seconds_integration / total, memory,
+      scene, settled.particles.size(), extras["settle_time"], threads, steps, repeats,
+      median(cold.rates), median(cold.contact_rates), cold.contacts_per_particle,
+      median(cold.narrow_rates), cold.pairs_per_particle, cold.box_per_particle,
+      100.0 * last.seconds_pairs / total, 100.0 * last.seconds_particles / total,
+      100.0 * last.seconds_list / total, 100.0 * last.seconds_integration / total, cold.memory,
       last.narrow.fallback, last.narrow.failures);
+  if (with_heat) {
+    const double off = median(cold.rates), on = median(hot.rates);
+    std::cout << fmt::format(
+        "  with heat transfer on          {:.4g} particle-steps/s: heat costs {:.1f} % of the step "
+        "(median step {:.3g} us vs {:.3g} us per particle)\n",
+        on, 100.0 * (off / on - 1.0) / (off / on), 1e6 / on, 1e6 / off);
+  }
   return 0;
 }

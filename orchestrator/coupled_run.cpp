@@ -242,6 +242,13 @@ class CoupledRun {
   Clock::time_point last_checkpoint_ = Clock::now();
   double wall_before_ = 0.0;
   std::uint64_t steps_this_sitting_ = 0;
+  // This sitting's wall time per side of the lock-step loop, from the hub's clock: from a
+  // FluidToParticle forwarded to the DEM until its ParticleToFluid arrived (the DEM's steps,
+  // its mapping and messages), from that ParticleToFluid forwarded to the fluid until its
+  // FluidToParticle arrived (the gas step and its messages); the settling before the first
+  // ParticleToFluid is not counted.
+  double dem_seconds_ = 0.0, fluid_seconds_ = 0.0;
+  std::uint64_t timed_steps_ = 0;
   bool fluid_process_ = false;
   fs::path sock_dir_;
   std::string phase_ = "starting the peers";  // what bedsim is doing, for messages
@@ -547,17 +554,25 @@ void CoupledRun::loop() {
     // Both peers wait at the cut: the DEM for the held FluidToParticle(k).
     forward(pb::ROLE_DEM, held_f2p_, pb::ROLE_FLUID);
   }
+  bool dem_timed = resume_;  // a wait that began with a FluidToParticle forwarded
   while (true) {
     phase_ = fmt::format("waiting for the DEM's step {} (t = {:.6g} s)", state_.step + (resume_ || state_.step ? 1 : 0), state_.time);
+    const auto dem_start = Clock::now();
     await(pb::ROLE_DEM, pb::Envelope::kParticleToFluid, &bytes);
+    if (dem_timed) {
+      dem_seconds_ += std::chrono::duration<double>(Clock::now() - dem_start).count();
+      ++timed_steps_;
+    }
     const std::uint64_t k = in_.particle_to_fluid().step();
     const double t = in_.particle_to_fluid().time();
     pb::Envelope f2p;
     std::string f2p_bytes;
     if (fluid_process_) {
+      const auto fluid_start = Clock::now();
       forward(pb::ROLE_FLUID, bytes, pb::ROLE_DEM);
       phase_ = fmt::format("waiting for the fluid's step {}", k);
       await(pb::ROLE_FLUID, pb::Envelope::kFluidToParticle, &f2p_bytes);
+      if (dem_timed) fluid_seconds_ += std::chrono::duration<double>(Clock::now() - fluid_start).count();
       f2p = in_;
     } else {
       pb::Envelope& e = out_;
@@ -578,6 +593,7 @@ void CoupledRun::loop() {
     sync_point(f2p_bytes, f2p);
     if (state_.time >= p_.settings.end_time - 1e-9 * std::max(1.0, p_.settings.end_time)) return;
     forward(pb::ROLE_DEM, f2p_bytes, pb::ROLE_FLUID);
+    dem_timed = true;
   }
 }
 
@@ -615,10 +631,16 @@ void CoupledRun::write_run_json(const std::string& status, const std::string& me
                    p_.settings.threads);
   j += fmt::format("  \"simulated_time\": {:.10g},\n  \"end_time\": {:.10g},\n  \"coupling_steps\": {},\n",
                    state_.time, p_.settings.end_time, state_.step);
+  const double per_step = timed_steps_ ? 1e3 / static_cast<double>(timed_steps_) : 0.0;
+  const double timed = dem_seconds_ + fluid_seconds_;
   j += fmt::format("  \"timings\": {{\"wall_seconds\": {:.3f}, \"this_sitting_seconds\": {:.3f}, "
-                   "\"coupling_steps_this_sitting\": {}, \"coupling_steps_per_second\": {:.4g}}},\n",
+                   "\"coupling_steps_this_sitting\": {}, \"coupling_steps_per_second\": {:.4g}, "
+                   "\"timed_coupling_steps\": {}, \"dem_ms_per_step\": {:.4g}, "
+                   "\"fluid_ms_per_step\": {:.4g}, \"fluid_share\": {:.4g}}},\n",
                    wall, sitting, steps_this_sitting_,
-                   sitting > 0 ? static_cast<double>(steps_this_sitting_) / sitting : 0.0);
+                   sitting > 0 ? static_cast<double>(steps_this_sitting_) / sitting : 0.0,
+                   timed_steps_, dem_seconds_ * per_step, fluid_seconds_ * per_step,
+                   timed > 0.0 ? fluid_seconds_ / timed : 0.0);
   j += fmt::format("  \"models_dem\": {},\n  \"models_fluid\": {},\n", json_string(p_.dem_report),
                    json_string(p_.fluid_report));
   j += fmt::format("  \"resolved_case\": {}\n}}\n", json_string(p_.text));

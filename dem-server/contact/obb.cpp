@@ -1,5 +1,6 @@
 #include "contact/obb.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace bedsim::dem {
@@ -7,13 +8,14 @@ namespace {
 
 // The separating-axis test in A's frame: R = R_A^T R_B (B's axes as columns), t = B's centre,
 // AR = |R| + eps, ea, eb = inflated half extents. Axis k: 0-2 A's faces, 3-5 B's faces,
-// 6 + 3 i + j the edge pair a_i x b_j. Returns true when axis k separates the boxes:
-// |t . L| > r_A(L) + r_B(L), with the projected radii written out per axis (Ericson 4.4.1).
+// 6 + 3 i + j the edge pair a_i x b_j. Returns |t . L| - r_A(L) - r_B(L), positive when axis k
+// separates the boxes, with the projected radii written out per axis (Ericson 4.4.1); L is
+// unit for the face axes and of length sin(a_i, b_j) for the edge axes.
 struct Frame {
   double R[3][3], AR[3][3], t[3], ea[3], eb[3];
 };
 
-inline bool separates(int k, const Frame& f) {
+inline double excess(int k, const Frame& f) {
   const auto& R = f.R;
   const auto& AR = f.AR;
   const double* t = f.t;
@@ -24,49 +26,59 @@ inline bool separates(int k, const Frame& f) {
     case 1:
     case 2: {
       const int i = k;
-      return std::fabs(t[i]) > a[i] + b[0] * AR[i][0] + b[1] * AR[i][1] + b[2] * AR[i][2];
+      return std::fabs(t[i]) - (a[i] + b[0] * AR[i][0] + b[1] * AR[i][1] + b[2] * AR[i][2]);
     }
     case 3:
     case 4:
     case 5: {
       const int j = k - 3;
       const double proj = t[0] * R[0][j] + t[1] * R[1][j] + t[2] * R[2][j];
-      return std::fabs(proj) > a[0] * AR[0][j] + a[1] * AR[1][j] + a[2] * AR[2][j] + b[j];
+      return std::fabs(proj) - (a[0] * AR[0][j] + a[1] * AR[1][j] + a[2] * AR[2][j] + b[j]);
     }
     case 6:
-      return std::fabs(t[2] * R[1][0] - t[1] * R[2][0]) >
-             a[1] * AR[2][0] + a[2] * AR[1][0] + b[1] * AR[0][2] + b[2] * AR[0][1];
+      return std::fabs(t[2] * R[1][0] - t[1] * R[2][0]) -
+             (a[1] * AR[2][0] + a[2] * AR[1][0] + b[1] * AR[0][2] + b[2] * AR[0][1]);
     case 7:
-      return std::fabs(t[2] * R[1][1] - t[1] * R[2][1]) >
-             a[1] * AR[2][1] + a[2] * AR[1][1] + b[0] * AR[0][2] + b[2] * AR[0][0];
+      return std::fabs(t[2] * R[1][1] - t[1] * R[2][1]) -
+             (a[1] * AR[2][1] + a[2] * AR[1][1] + b[0] * AR[0][2] + b[2] * AR[0][0]);
     case 8:
-      return std::fabs(t[2] * R[1][2] - t[1] * R[2][2]) >
-             a[1] * AR[2][2] + a[2] * AR[1][2] + b[0] * AR[0][1] + b[1] * AR[0][0];
+      return std::fabs(t[2] * R[1][2] - t[1] * R[2][2]) -
+             (a[1] * AR[2][2] + a[2] * AR[1][2] + b[0] * AR[0][1] + b[1] * AR[0][0]);
     case 9:
-      return std::fabs(t[0] * R[2][0] - t[2] * R[0][0]) >
-             a[0] * AR[2][0] + a[2] * AR[0][0] + b[1] * AR[1][2] + b[2] * AR[1][1];
+      return std::fabs(t[0] * R[2][0] - t[2] * R[0][0]) -
+             (a[0] * AR[2][0] + a[2] * AR[0][0] + b[1] * AR[1][2] + b[2] * AR[1][1]);
     case 10:
-      return std::fabs(t[0] * R[2][1] - t[2] * R[0][1]) >
-             a[0] * AR[2][1] + a[2] * AR[0][1] + b[0] * AR[1][2] + b[2] * AR[1][0];
+      return std::fabs(t[0] * R[2][1] - t[2] * R[0][1]) -
+             (a[0] * AR[2][1] + a[2] * AR[0][1] + b[0] * AR[1][2] + b[2] * AR[1][0]);
     case 11:
-      return std::fabs(t[0] * R[2][2] - t[2] * R[0][2]) >
-             a[0] * AR[2][2] + a[2] * AR[0][2] + b[0] * AR[1][1] + b[1] * AR[1][0];
+      return std::fabs(t[0] * R[2][2] - t[2] * R[0][2]) -
+             (a[0] * AR[2][2] + a[2] * AR[0][2] + b[0] * AR[1][1] + b[1] * AR[1][0]);
     case 12:
-      return std::fabs(t[1] * R[0][0] - t[0] * R[1][0]) >
-             a[0] * AR[1][0] + a[1] * AR[0][0] + b[1] * AR[2][2] + b[2] * AR[2][1];
+      return std::fabs(t[1] * R[0][0] - t[0] * R[1][0]) -
+             (a[0] * AR[1][0] + a[1] * AR[0][0] + b[1] * AR[2][2] + b[2] * AR[2][1]);
     case 13:
-      return std::fabs(t[1] * R[0][1] - t[0] * R[1][1]) >
-             a[0] * AR[1][1] + a[1] * AR[0][1] + b[0] * AR[2][2] + b[2] * AR[2][0];
+      return std::fabs(t[1] * R[0][1] - t[0] * R[1][1]) -
+             (a[0] * AR[1][1] + a[1] * AR[0][1] + b[0] * AR[2][2] + b[2] * AR[2][0]);
     default:
-      return std::fabs(t[1] * R[0][2] - t[0] * R[1][2]) >
-             a[0] * AR[1][2] + a[1] * AR[0][2] + b[0] * AR[2][1] + b[1] * AR[2][0];
+      return std::fabs(t[1] * R[0][2] - t[0] * R[1][2]) -
+             (a[0] * AR[1][2] + a[1] * AR[0][2] + b[0] * AR[2][1] + b[1] * AR[2][0]);
   }
+}
+
+inline bool separates(int k, const Frame& f) { return excess(k, f) > 0.0; }
+
+// The gap between the boxes along separating axis k (a lower bound on their distance).
+inline double gap_along(int k, const Frame& f) {
+  if (k < 6) return excess(k, f);
+  const int i = (k - 6) / 3, j = (k - 6) % 3;
+  const double sin2 = 1.0 - f.R[i][j] * f.R[i][j];
+  return sin2 > 1e-12 ? excess(k, f) / std::sqrt(sin2) : 0.0;  // degenerate axis: no claim
 }
 
 }  // namespace
 
 bool obb_overlap(const Vec3& half_a, const Pose& pa, const Vec3& half_b, const Pose& pb,
-                 std::uint8_t& cached_axis, double margin) {
+                 std::uint8_t& cached_axis, double margin, double* gap) {
   // Near-parallel edges make a_i x b_j nearly zero; the epsilon keeps round-off in R from
   // turning such a degenerate axis into a false separation.
   constexpr double kEps = 1e-12;
@@ -83,7 +95,10 @@ bool obb_overlap(const Vec3& half_a, const Pose& pa, const Vec3& half_b, const P
     }
   }
   const int first = cached_axis < 15 ? cached_axis : 0;
-  if (separates(first, f)) return false;
+  if (separates(first, f)) {
+    if (gap) *gap = gap_along(first, f);
+    return false;
+  }
   // All 15 axes in order, written out (the cached one again: cheaper than a test to skip it).
   int k = -1;
   if (separates(0, f)) {
@@ -119,6 +134,7 @@ bool obb_overlap(const Vec3& half_a, const Pose& pa, const Vec3& half_b, const P
   }
   if (k < 0) return true;
   cached_axis = static_cast<std::uint8_t>(k);
+  if (gap) *gap = gap_along(k, f);
   return false;
 }
 

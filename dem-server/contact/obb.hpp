@@ -15,11 +15,12 @@ namespace bedsim::dem {
 /// pb: poses; [in,out] cached_axis: the axis (0-14) that separated the pair last time, tried
 /// first (temporal coherence: a separated pair usually stays separated along the same axis);
 /// rewritten when another axis separates; [in] margin: added to every half extent of both
-/// boxes, m (>= 0).
+/// boxes, m (>= 0); [out] gap (optional): when the boxes are apart, their gap along the
+/// separating axis, m: a lower bound on the distance between them (0 on a degenerate axis).
 /// Returns false only if some axis separates the inflated boxes: never a false negative. Near
 /// parallel edges the cross-product axes degenerate; an epsilon of 1e-12 on the rotation's
 /// absolute values keeps such axes from separating wrongly.
 bool obb_overlap(const Vec3& half_a, const Pose& pa, const Vec3& half_b, const Pose& pb,
-                 std::uint8_t& cached_axis, double margin);
+                 std::uint8_t& cached_axis, double margin, double* gap = nullptr);
 
 }  // namespace bedsim::dem

@@ -90,6 +90,7 @@ std::size_t Engine::add_particle(std::uint16_t type, const Vec3& x, const Quat& 
   p_.beta_v[i].setZero();
   p_.buoyancy[i].setZero();
   radius_.push_back(t.bounding_radius);
+  sweep_.push_back(0.0);
   fluid_.resize(i + 1);
   exchange_.reset(i + 1);
   wall_state_.resize((i + 1) * walls_.size());
@@ -101,6 +102,9 @@ namespace {
 // Below this many particles the loops run on one thread: a parallel region costs more than
 // the work (and much more on a loaded machine, where spinning threads lose their cores).
 constexpr std::size_t kParallelParticles = 512;
+// The share of a measured gap a pair's clearance keeps (the rest absorbs round-off in the gap
+// and in the sweeps).
+constexpr double kGapShare = 0.999;
 }  // namespace
 
 void Engine::step() {
@@ -124,8 +128,13 @@ void Engine::step() {
       exchange_.beta_v[i] += hdt * p_.beta_v[i];
       exchange_.buoyancy[i] += hdt * p_.buoyancy[i];
     }
+    const Quat q_start = p_.q[i];
     p_.omega[i] = drift(p_.x[i], p_.q[i], p_.v[i], p_.L[i], t.inv_inertia, dt);
     p_.R[i] = p_.q[i].toRotationMatrix();
+    // A point at distance <= r from the centre moves at most |dx| + 2 r sin(theta / 2) in a
+    // step that rotates by theta, and cos(theta / 2) = |q_start . q| for unit quaternions.
+    const double c = std::min(1.0, std::abs(q_start.dot(p_.q[i])));
+    sweep_[i] = dt * p_.v[i].norm() + 2.0 * radius_[i] * std::sqrt(1.0 - c * c);
     if (list_valid && list_.moved_too_far(i, p_.x[i])) moved = 1;
   }
   ++clock_steps_;
@@ -191,6 +200,7 @@ void Engine::rebuild_list() {
   list_.build(p_.x, radius_, skin, settings_.domain_lo, settings_.domain_hi);
   NeighborList::transfer(old_list_, old_pair_state_, list_, pair_state_, PairState{});
   pair_result_.assign(list_.pair_count(), PairResult{});
+  pair_touching_.assign(list_.pair_count(), 0);
   ++counters_.list_builds;
 }
 
@@ -218,6 +228,15 @@ void Engine::pair_pass() {
         const ParticleType& tj = types_[p_.type[j]];
         PairState& ps = pair_state_[p];
         PairResult& pr = pair_result_[p];
+        // Clear by more than the two particles have moved since the gap was measured: they
+        // cannot touch (no force, no heat, the state as it was). A gap is a lower bound on the
+        // distance (bounding spheres, a box-separating axis, or the slab between two support
+        // planes); kGapShare of it is kept against round-off.
+        if (ps.clear > 0.0) {
+          ps.clear -= sweep_[i] + sweep_[j];
+          if (ps.clear > 0.0) continue;
+          ps.clear = 0.0;
+        }
         ContactPoint cp;
         bool touching = false;
         const Vec3 d = p_.x[j] - p_.x[i];
@@ -232,22 +251,30 @@ void Engine::pair_pass() {
             cp.overlap = rsum - dist;
             cp.point = p_.x[i] + (ri - 0.5 * cp.overlap) * cp.normal;
             touching = true;
+          } else {
+            ps.clear = kGapShare * (std::sqrt(dist2) - rsum);
           }
         } else {
           const double reach = ti.bounding_radius + tj.bounding_radius;
+          double gap = 0.0;
           if (dist2 < reach * reach) {
             ++box_tests;
             const Pose pose_j{p_.x[j], p_.R[j]};
             if (obb_overlap(ti.shape.half_extents(), pose_i, tj.shape.half_extents(), pose_j,
-                            ps.box_axis, 0.0)) {
+                            ps.box_axis, 0.0, &gap)) {
               ++narrow_calls;
               touching = particle_particle(ti.shape, pose_i, tj.shape, pose_j, ps.warm, cp,
                                            stats, opt) == ContactStatus::Touching;
+              if (!touching) gap = -cp.overlap;  // the slab between the support planes
             }
+          } else {
+            gap = std::sqrt(dist2) - reach;
           }
+          ps.clear = gap > 0.0 ? kGapShare * gap : 0.0;
         }
         if (!touching) {
           ps.touching = 0;
+          pair_touching_[p] = 0;
           ps.xi.setZero();
           pr = PairResult{};
           continue;
@@ -272,6 +299,7 @@ void Engine::pair_pass() {
                     (p_.temperature[j] - p_.temperature[i]);
         }
         ps.touching = 1;
+        pair_touching_[p] = 1;
       }
     }
   }
@@ -297,7 +325,7 @@ void Engine::particle_pass() {
     double q_pp = 0.0, q_wall = 0.0, q_conv = 0.0;
     if (fluid_.active) fluid_forcing(i, F, q_conv);
     for (std::uint32_t p = list_.begin(i); p < list_.end(i); ++p) {
-      if (!pair_state_[p].touching) continue;
+      if (!pair_touching_[p]) continue;
       const PairResult& pr = pair_result_[p];
       F -= pr.force;
       T -= (pr.point - p_.x[i]).cross(pr.force);
@@ -305,7 +333,7 @@ void Engine::particle_pass() {
     }
     for (std::uint32_t k = list_.rbegin(i); k < list_.rend(i); ++k) {
       const std::uint32_t p = rev[k];
-      if (!pair_state_[p].touching) continue;
+      if (!pair_touching_[p]) continue;
       const PairResult& pr = pair_result_[p];
       F += pr.force;
       T += (pr.point - p_.x[i]).cross(pr.force);
@@ -560,11 +588,14 @@ void Engine::load_state(const State& s) {
   p_ = s.particles;
   radius_.resize(n);
   for (std::size_t i = 0; i < n; ++i) radius_[i] = types_[p_.type[i]].bounding_radius;
+  // The pairs' clearances were measured at these positions: nothing has moved since.
+  sweep_.assign(n, 0.0);
   list_.restore(s.list_offset, s.list_second, s.list_reference, s.list_skin, s.list_builds);
   pair_state_ = s.pair_state;
   // Pair results are recomputed by the next force evaluation; the stored forces F, T and heat
   // rates of the particles carry the last evaluation, which is all the next half kick needs.
   pair_result_.assign(list_.pair_count(), PairResult{});
+  pair_touching_.assign(list_.pair_count(), 0);
   wall_state_ = s.wall_state;
   fluid_ = s.fluid;
   exchange_ = s.exchange;

@@ -168,6 +168,9 @@ class Engine {
     Vec3 xi = Vec3::Zero();        // tangential spring, m
     std::uint8_t box_axis = 0;     // last separating axis of the box test
     std::uint8_t touching = 0;
+    /// A certified lower bound on the distance between the pair's surfaces, m, less the
+    /// motion since it was measured (> 0: the pair cannot touch, its tests are skipped).
+    double clear = 0.0;
   };
   /// Per particle-wall state.
   struct WallState {
@@ -204,11 +207,17 @@ class Engine {
 
   ParticleArrays p_;
   std::vector<double> radius_;  // bounding radii, for the broad phase
+  /// Per particle, a bound on how far any point of it moved in the last drift, m (0 before
+  /// the first): a pair's clearance shrinks by the sum of its two particles' sweeps.
+  std::vector<double> sweep_;
 
   // Pairs.
   NeighborList list_, old_list_;
   std::vector<PairState> pair_state_, old_pair_state_;
   std::vector<PairResult> pair_result_;
+  /// Per listed pair, whether it touched at the last force evaluation (PairState::touching,
+  /// packed so that the particle pass reads one byte per pair, not a whole state).
+  std::vector<std::uint8_t> pair_touching_;
   std::vector<WallState> wall_state_;  // size() x walls_.size()
 
   FluidForcing fluid_;

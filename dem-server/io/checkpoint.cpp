@@ -120,6 +120,12 @@ void fields(Stream& s, State& st) {
   s.vec(e.hA_Tp);
 }
 
+// The sizes of the raw records (pair and wall contact states) a checkpoint stores byte for
+// byte: a build whose records differ refuses the file instead of misreading it.
+std::uint32_t record_layout() {
+  return static_cast<std::uint32_t>((sizeof(Engine::PairState) << 16) | sizeof(Engine::WallState));
+}
+
 }  // namespace
 
 void write_checkpoint(const std::string& path, const Engine::State& state,
@@ -127,6 +133,7 @@ void write_checkpoint(const std::string& path, const Engine::State& state,
   Out out;
   out.bytes().append(kMagic, sizeof(kMagic));
   out.pod(kCheckpointFormat);
+  out.pod(record_layout());
   out.str(case_hash);
   out.pod<std::uint64_t>(extras.size());
   for (const auto& [k, v] : extras) {
@@ -188,6 +195,14 @@ Engine::State read_checkpoint(const std::string& path, const std::string& case_h
   if (format != kCheckpointFormat) {
     throw CheckpointError(fmt::format("checkpoint {}: format {} (this build reads {})", path,
                                       format, kCheckpointFormat));
+  }
+  std::uint32_t layout = 0;
+  reader.pod(layout);
+  if (layout != record_layout()) {
+    throw CheckpointError(fmt::format(
+        "checkpoint {}: written by a build whose contact records differ from this one's (layout "
+        "{:#x}, this build {:#x}); rerun the case from its start",
+        path, layout, record_layout()));
   }
   std::string hash;
   reader.str(hash);

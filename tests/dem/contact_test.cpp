@@ -437,10 +437,84 @@ TEST(ObbOverlap, MarginClosesAGapAndTheCachedAxisSeparates) {
   const Vec3 h(1e-3, 1e-3, 3e-3);
   const Pose pa = at(Vec3::Zero()), pb = at(Vec3(2.2e-3, 0.3e-3, 0.0));
   std::uint8_t axis = 7;
-  EXPECT_FALSE(obb_overlap(h, pa, h, pb, axis, 0.0));
+  double gap = -1.0;
+  EXPECT_FALSE(obb_overlap(h, pa, h, pb, axis, 0.0, &gap));
   EXPECT_EQ(axis, 0);
+  EXPECT_NEAR(gap, 0.2e-3, 1e-14);  // less the 1e-12 guard on |R| times the half extents
   EXPECT_FALSE(obb_overlap(h, pa, h, pb, axis, 0.099e-3));
   EXPECT_TRUE(obb_overlap(h, pa, h, pb, axis, 0.101e-3));
+}
+
+
+TEST(ObbOverlap, GapIsTheSlabAlongTheSeparatingAxis) {
+  // For 20000 random separated pairs the reported gap equals the gap between the boxes'
+  // projected vertex intervals on the (normalised) axis the test names (relative 1e-9, less the
+  // test's round-off guard), and it
+  // never exceeds the distance between any corner of one box and any point of the other's
+  // sampled surface: it is a lower bound on the distance (what the engine's clearance needs).
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> N(0.0, 1.0);
+  std::uniform_real_distribution<double> U(0.2e-3, 3e-3), V(0.0, 1.5);
+  int separated = 0;
+  for (int k = 0; k < 20000; ++k) {
+    const Vec3 ha(U(rng), U(rng), U(rng)), hb(U(rng), U(rng), U(rng));
+    const double reach = ha.norm() + hb.norm();
+    const Pose pa = at(Vec3(N(rng), N(rng), N(rng)) * 1e-3,
+                       rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * N(rng)));
+    const Pose pb = at(pa.position + Vec3(N(rng), N(rng), N(rng)).normalized() * reach * V(rng),
+                       rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * N(rng)));
+    std::uint8_t axis = static_cast<std::uint8_t>(k % 15);
+    double gap = -1.0;
+    if (obb_overlap(ha, pa, hb, pb, axis, 0.0, &gap)) continue;
+    ++separated;
+    Vec3 L;
+    double L0 = 1.0;  // the test's axis length (sin of the edge angle)
+    if (axis < 3) {
+      L = pa.rotation.col(axis);
+    } else if (axis < 6) {
+      L = pb.rotation.col(axis - 3);
+    } else {
+      L = pa.rotation.col((axis - 6) / 3).cross(pb.rotation.col((axis - 6) % 3));
+      L0 = L.norm();
+      if (L0 < 1e-6) {
+        EXPECT_GE(gap, 0.0);
+        continue;
+      }
+      L.normalize();
+    }
+    double a0 = INFINITY, a1 = -INFINITY, b0 = INFINITY, b1 = -INFINITY;
+    std::vector<Vec3> vb;
+    for (int c = 0; c < 8; ++c) {
+      const Vec3 s(c & 1 ? 1 : -1, c & 2 ? 1 : -1, c & 4 ? 1 : -1);
+      const Vec3 x = pa.position + pa.rotation * s.cwiseProduct(ha);
+      const Vec3 y = pb.position + pb.rotation * s.cwiseProduct(hb);
+      a0 = std::min(a0, L.dot(x)), a1 = std::max(a1, L.dot(x));
+      b0 = std::min(b0, L.dot(y)), b1 = std::max(b1, L.dot(y));
+    }
+    const double slab = std::max(b0 - a1, a0 - b1);
+    ASSERT_GT(gap, 0.0) << "pair " << k;
+    // Equal but for the test's 1e-12 guard on |R| (times the half extents, over the axis length):
+    // never above the slab.
+    EXPECT_LE(gap, slab * (1.0 + 1e-12)) << "pair " << k << ", axis " << int(axis);
+    EXPECT_GE(gap, slab * (1.0 - 1e-9) - 2e-14 / L0) << "pair " << k << ", axis " << int(axis);
+    // Lower bound: no point of B's sampled faces is closer than the gap to a corner of A.
+    for (int c = 0; c < 8; ++c) {
+      const Vec3 s(c & 1 ? 1 : -1, c & 2 ? 1 : -1, c & 4 ? 1 : -1);
+      const Vec3 x = pa.position + pa.rotation * s.cwiseProduct(ha);
+      for (int i = 0; i < 5; ++i) {
+        for (int j = 0; j < 5; ++j) {
+          for (int f = 0; f < 6; ++f) {
+            Vec3 u(-1.0 + i / 2.0, -1.0 + j / 2.0, f % 2 ? 1.0 : -1.0);
+            std::swap(u[2], u[f / 2]);
+            const Vec3 y = pb.position + pb.rotation * u.cwiseProduct(hb);
+            EXPECT_LE(gap, (x - y).norm() * (1.0 + 1e-12)) << "pair " << k;
+          }
+        }
+      }
+    }
+  }
+  std::printf("obb gaps: %d of 20000 pairs separated\n", separated);
+  EXPECT_GT(separated, 5000);
 }
 
 }  // namespace

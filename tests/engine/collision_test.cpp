@@ -165,6 +165,53 @@ TEST(Collision, DroppedCylinderEndsLyingOnItsSide) {
   EXPECT_NEAR(eng.particles().x[0].z(), 1e-3, 2e-5);  // resting on its radius
 }
 
+// Scenario: a pour in which the engine skips pairs by their clearance (a certified gap less
+// the motion since) and the Verlet list: at every 50th step the pairs it finds touching are
+// exactly those a brute-force narrow phase over all N^2/2 pairs finds, up to grazing contacts
+// within 1e-9 m of zero overlap (the solver's tolerance is 1e-11 m).
+TEST(Collision, EveryTouchingPairIsFound) {
+  SceneSpec spec;
+  const ContactLaw l = law(7000.0, 2000.0, 0.9, 0.3);
+  const Vec3 lo(0, 0, 0), hi(0.015, 0.015, 0.05);
+  spec.walls = box_walls(lo, hi);
+  spec.settings = settings(2e-5, Vec3(0, 0, -9.81), l, l, lo, hi);
+  Engine eng = make_engine(spec);
+  InsertionSpec ins;
+  ins.count = 100;
+  ins.lo = lo;
+  ins.hi = hi;
+  ins.seed = 21;
+  insert_particles(eng, ins);
+  const Shape shape(pin());
+  const double reach = 2.0 * shape.bounding_radius();
+  std::uint64_t checked = 0, found = 0;
+  for (int s = 1; s <= 10000; ++s) {
+    eng.step();
+    if (s % 50 != 0) continue;
+    const ParticleArrays& p = eng.particles();
+    std::uint64_t strict = 0, loose = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      for (std::size_t j = i + 1; j < p.size(); ++j) {
+        if ((p.x[j] - p.x[i]).norm() >= reach) continue;
+        WarmStart warm;
+        NarrowPhaseStats stats;
+        ContactPoint cp;
+        particle_particle(shape, Pose{p.x[i], p.R[i]}, shape, Pose{p.x[j], p.R[j]}, warm, cp, stats);
+        strict += cp.overlap > 1e-9 ? 1 : 0;
+        loose += cp.overlap > -1e-9 ? 1 : 0;
+      }
+    }
+    const std::uint64_t engine = eng.counters().contacts;
+    EXPECT_GE(engine, strict) << "step " << s;
+    EXPECT_LE(engine, loose) << "step " << s;
+    ++checked;
+    found += engine;
+  }
+  std::printf("  %llu checks, %llu touching pairs in all\n", static_cast<unsigned long long>(checked),
+              static_cast<unsigned long long>(found));
+  EXPECT_GT(found, 1000u);  // a packed bed, not a gas
+}
+
 // Scenario: the same pour with one and with two threads gives bit-identical states (contacts
 // are summed in a fixed order whatever the thread count).
 TEST(Collision, BitIdenticalAcrossThreadCounts) {

@@ -1,0 +1,78 @@
+// bedsim run with the OpenFOAM backend, end to end: bedsim, bedsim-dem and bedsimFoam as real
+// processes over the wire, on the README's small case (cases/demo). Skipped when bedsimFoam
+// was not built (BEDSIM_OPENFOAM=OFF).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <regex>
+
+#include "support/process_runner.hpp"
+
+namespace bedsim::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+bool have_openfoam() { return fs::exists(bin("bedsimFoam")); }
+
+/// The number after "key": in a JSON text (NaN if absent).
+double json_number(const std::string& json, const std::string& key) {
+  std::smatch m;
+  const std::regex re("\"" + key + "\": (-?[0-9.eE+-]+)");
+  return std::regex_search(json, m, re) ? std::stod(m[1]) : std::nan("");
+}
+
+// Scenario: the demo (150 steel cylinders settle, then 373 K gas at 2 m/s and a 373 K floor
+// heat them) run for 0.05 s of heating with `--fluid openfoam` completes, and its series shows
+// the bed heating: T_mean rises from row to row, stays between the particles' initial 298.15 K
+// and the gas and floor temperature 373.15 K (second law: nothing in the scene is hotter), and
+// the gas gives heat to the particles (Q_convection > 0).
+TEST(BedsimRunOpenFoam, DemoCompletesAndTheBedHeats) {
+  if (!have_openfoam()) GTEST_SKIP() << "bedsimFoam not built";
+  TempDir tmp;
+  const ProcessResult r = run_process({bin("bedsim"), "run", source("cases/demo/demo.toml"), "--out",
+                                       tmp.str("run"), "--fluid", "openfoam", "--set",
+                                       "run.end_time=0.05", "--set", "run.snapshot_interval=0.05"},
+                                      600);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Csv s = read_csv(tmp.path() / "run" / "series.csv");
+  ASSERT_GE(s.rows, 5u);
+  for (std::size_t i = 1; i < s.rows; ++i) {
+    EXPECT_GT(s["T_mean"][i], s["T_mean"][i - 1]) << "row " << i;
+    EXPECT_GT(s["Q_convection"][i], 0.0) << "row " << i;
+  }
+  EXPECT_GE(s["T_min"][s.rows - 1], 298.15 - 1e-9);
+  EXPECT_LT(s["T_max"][s.rows - 1], 373.15);
+  // The hub's timings: every coupling step is timed (0.05 s / dt_cfd 1e-4 s = 500 steps; the
+  // initial ParticleToFluid after the settling is not a step), each side took some time, and
+  // the fluid's share is a fraction.
+  const std::string run_json = read_file(tmp.path() / "run" / "run.json");
+  const double steps = json_number(run_json, "coupling_steps");
+  EXPECT_EQ(steps, 500.0) << run_json;
+  EXPECT_EQ(json_number(run_json, "timed_coupling_steps"), steps) << run_json;
+  EXPECT_GT(json_number(run_json, "dem_ms_per_step"), 0.0) << run_json;
+  EXPECT_GT(json_number(run_json, "fluid_ms_per_step"), 0.0) << run_json;
+  const double share = json_number(run_json, "fluid_share");
+  EXPECT_GT(share, 0.0) << run_json;
+  EXPECT_LT(share, 1.0) << run_json;
+}
+
+// Scenario: an insertion region that reaches above the OpenFOAM mesh (the demo's mesh is
+// 60 mm tall; the region is raised to 70 mm) is refused at the handshake: bedsim exits
+// non-zero within the test's deadline (no hang) with a message that names the particles, the
+// point outside and the mesh bounds.
+TEST(BedsimRunOpenFoam, MeshThatDoesNotCoverTheDemDomainIsRefused) {
+  if (!have_openfoam()) GTEST_SKIP() << "bedsimFoam not built";
+  TempDir tmp;
+  const ProcessResult r = run_process({bin("bedsim"), "run", source("cases/demo/demo.toml"), "--out",
+                                       tmp.str("run"), "--fluid", "openfoam", "--set",
+                                       "particles.pins.insertion.hi=[0.02, 0.02, 0.07]"},
+                                      300);
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_FALSE(r.timed_out) << r.output;
+  EXPECT_NE(r.output.find("outside the fluid mesh"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("pins"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace bedsim::test
