@@ -22,11 +22,10 @@
 #include <omp.h>
 
 #include <algorithm>
-#include <atomic>
+#include <memory>
 #include <chrono>
 #include <filesystem>
 #include <iostream>
-#include <thread>
 
 #include <stdlib.h>
 
@@ -34,17 +33,17 @@
 #include "bedsim/wire/error.hpp"
 #include "bedsim/wire/message.hpp"
 #include "bench_scene.hpp"
+#include "wire_topology.hpp"
 #include "coupling/coupler.hpp"
 #include "io/checkpoint.hpp"
 
 using namespace bedsim::dem;
 using namespace bedsim::wire;
 using Clock = std::chrono::steady_clock;
-using std::chrono::milliseconds;
 
 namespace {
 
-constexpr milliseconds kDeadline{30000};
+constexpr auto kDeadline = bedsim::bench::ForwardingTopology::kDeadline;
 
 FluidMesh box_mesh(const Vec3& lo, const Vec3& hi, const std::array<std::uint32_t, 3>& n) {
   FluidMesh m;
@@ -75,12 +74,6 @@ void set_field(google::protobuf::RepeatedField<double>* dst, const std::vector<d
 void fill_constant(google::protobuf::RepeatedField<double>* dst, std::size_t n, double v) {
   dst->Resize(static_cast<int>(n), v);
   std::fill(dst->mutable_data(), dst->mutable_data() + n, v);
-}
-
-void say_hello(Peer& peer) {
-  pb::Envelope hello;
-  fill_hello(*hello.mutable_hello(), peer.role(), "coupling_bench", "");
-  peer.send(hello, pb::ROLE_ORCHESTRATOR);
 }
 
 double median(std::vector<double> v) {
@@ -118,56 +111,30 @@ int main(int argc, char** argv) {
   const std::size_t n_cells = mesh.cell_count;
   omp_set_num_threads(threads);
 
-  // The wire: hub (forwards) and fluid peer (answers) in threads, the DEM in this one.
   char pattern[] = "/tmp/bedsim-coupling-bench-XXXXXX";
   const char* dir = ::mkdtemp(pattern);
   if (dir == nullptr) {
     std::cerr << "cannot create a private directory for the ipc socket under /tmp\n";
     return 1;
   }
-  Hub hub(ipc_endpoint(dir, "hub"));
-  Peer dem(hub.endpoint(), pb::ROLE_DEM);
-  Peer fluid(hub.endpoint(), pb::ROLE_FLUID);
-  say_hello(dem);
-  say_hello(fluid);
-  hub.receive(kDeadline);
-  hub.receive(kDeadline);
-  std::atomic<bool> stop{false};
-  std::thread hub_thread([&] {
-    Frame frame;
-    while (!stop.load()) {
-      try {
-        hub.receive(frame, milliseconds(100));
-      } catch (const WireError& error) {
-        if (error.kind() == ErrorKind::Timeout) continue;
-        throw;
-      }
-      hub.send_bytes(frame.from == pb::ROLE_DEM ? pb::ROLE_FLUID : pb::ROLE_DEM, frame.bytes);
-    }
-  });
-  std::thread fluid_thread([&] {
-    // Air at 423.15 K, 1 atm (ideal gas; Sutherland viscosity; tables for k and cp).
-    pb::Envelope gas, in;
-    pb::FluidToParticle& f = *gas.mutable_fluid_to_particle();
-    f.mutable_velocity()->Resize(static_cast<int>(3 * n_cells), 0.0);
-    for (std::size_t k = 0; k < n_cells; ++k) f.mutable_velocity()->Set(static_cast<int>(3 * k + 2), 1.2);
-    fill_constant(f.mutable_temperature(), n_cells, 423.15);
-    fill_constant(f.mutable_density(), n_cells, 0.834);
-    fill_constant(f.mutable_viscosity(), n_cells, 2.37e-5);
-    fill_constant(f.mutable_conductivity(), n_cells, 0.0350);
-    fill_constant(f.mutable_heat_capacity(), n_cells, 1016.0);
-    while (!stop.load()) {
-      try {
-        fluid.receive(in, milliseconds(100));
-      } catch (const WireError& error) {
-        if (error.kind() == ErrorKind::Timeout) continue;
-        throw;
-      }
-      f.set_step(in.particle_to_fluid().step());
-      f.set_time(in.particle_to_fluid().time());
-      fluid.send(gas, pb::ROLE_DEM);
-    }
-  });
+  // The wire: hub (forwards) and fluid peer (answers) in threads, the DEM in this one.
+  // Air at 423.15 K, 1 atm (ideal gas; Sutherland viscosity; tables for k and cp).
+  pb::Envelope gas;
+  pb::FluidToParticle& f = *gas.mutable_fluid_to_particle();
+  f.mutable_velocity()->Resize(static_cast<int>(3 * n_cells), 0.0);
+  for (std::size_t k = 0; k < n_cells; ++k) f.mutable_velocity()->Set(static_cast<int>(3 * k + 2), 1.2);
+  fill_constant(f.mutable_temperature(), n_cells, 423.15);
+  fill_constant(f.mutable_density(), n_cells, 0.834);
+  fill_constant(f.mutable_viscosity(), n_cells, 2.37e-5);
+  fill_constant(f.mutable_conductivity(), n_cells, 0.0350);
+  fill_constant(f.mutable_heat_capacity(), n_cells, 1016.0);
+  auto wire = std::make_unique<bedsim::bench::ForwardingTopology>(
+      ipc_endpoint(dir, "hub"), "coupling_bench", [&](pb::Envelope& in) -> pb::Envelope& {
+        f.set_step(in.particle_to_fluid().step());
+        f.set_time(in.particle_to_fluid().time());
+        return gas;
+      });
+  Peer& dem = wire->dem();
 
   std::vector<double> t_dem, t_map, t_msg;
   for (int r = 0; r < repeats; ++r) {
@@ -227,9 +194,7 @@ int main(int argc, char** argv) {
     t_map.push_back(map_s / steps);
     t_msg.push_back(msg_s / steps);
   }
-  stop = true;
-  hub_thread.join();
-  fluid_thread.join();
+  wire.reset();
   std::error_code ignored;
   std::filesystem::remove_all(dir, ignored);
 

@@ -57,6 +57,10 @@ int main(int argc, char** argv) {
   app.add_option("--cache", cache);
   app.add_option("--count", count, "Particle count (default: the case's)");
 
+  double settle_until = 0.0;
+  app.add_option("--settle-until", settle_until,
+                 "Cache the bed at this simulated time if it has not settled by then, s (default: "
+                 "twice the case's settle.max_time)");
   bool with_heat = false;
   app.add_flag("--heat", with_heat, "Also time the steps with heat transfer on; report the overhead");
   CLI11_PARSE(app, argc, argv);
@@ -68,6 +72,7 @@ int main(int argc, char** argv) {
   }
   DemCase c = heated;
   c.settings.heat.enabled = false;
+  if (settle_until <= 0.0) settle_until = 2.0 * c.settle.max_time;
   const std::size_t n = c.insertions.at(0).count;
   fs::create_directories(cache);
   const std::string file = bedsim::bench::settled_file(cache, scene, n);
@@ -78,19 +83,29 @@ int main(int argc, char** argv) {
     const auto t0 = std::chrono::steady_clock::now();
     insert_particles(e, c.insertions[0]);
     double calm = 0.0;
-    while (calm < c.settle.hold_time && e.time() < 2.0 * c.settle.max_time) {
+    while (calm < c.settle.hold_time && e.time() < settle_until) {
       e.step();
       calm = e.max_speed() < c.settle.max_speed ? calm + c.settings.dt : 0.0;
       if (e.step_count() % 5000 == 0) {
-        std::cerr << fmt::format("settling {}: t = {:.3f} s, max speed {:.3g} m/s, {:.0f} s wall\n",
-                                 scene, e.time(), e.max_speed(),
-                                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        const ParticleArrays& p = e.particles();
+        std::size_t fastest = 0;
+        for (std::size_t i = 1; i < p.size(); ++i) {
+          if (p.v[i].squaredNorm() > p.v[fastest].squaredNorm()) fastest = i;
+        }
+        std::cerr << fmt::format(
+            "settling {}: t = {:.3f} s, max speed {:.3g} m/s (particle {} at ({:.4f}, {:.4f}, "
+            "{:.4f}) m, spin {:.3g} rad/s), {:.0f} s wall\n",
+            scene, e.time(), e.max_speed(), fastest, p.x[fastest].x(), p.x[fastest].y(),
+            p.x[fastest].z(), p.omega[fastest].norm(),
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       }
     }
     Engine::State s;
     e.save_state(s);
-    write_checkpoint(file, s, {{"settle_time", e.time()}}, tag);
-    std::cerr << fmt::format("settled {} particles in {:.3f} s simulated; cached in {}\n", n, e.time(), file);
+    write_checkpoint(file, s, {{"settle_time", e.time()}, {"settle_max_speed", e.max_speed()}}, tag);
+    std::cerr << fmt::format("{} {} particles in {:.3f} s simulated (max speed {:.3g} m/s); cached in {}\n",
+                             calm >= c.settle.hold_time ? "settled" : "NOT settled to the case's criterion:",
+                             n, e.time(), e.max_speed(), file);
   }
   CheckpointExtras extras;
   const Engine::State settled = read_checkpoint(file, tag, extras);
@@ -140,7 +155,8 @@ int main(int argc, char** argv) {
   const EngineCounters& last = cold.last;
   const double total = last.seconds_integration + last.seconds_list + last.seconds_pairs + last.seconds_particles;
   std::cout << fmt::format(
-      "scene {} ({} particles, settled in {:.3f} s), {} threads, {} steps x {} repeats\n"
+      "scene {} ({} particles, poured for {:.3f} s, then max speed {:.3g} m/s), {} threads, {} "
+      "steps x {} repeats\n"
       "  particle-steps/s (median)     {:.4g}\n"
       "  contact evaluations/s         {:.4g}   ({:.2f} touching contacts per particle, incl. walls)\n"
       "  narrow-phase solves/s         {:.4g}\n"
@@ -149,7 +165,8 @@ int main(int argc, char** argv) {
       "walls) {:.1f} %, list rebuilds {:.1f} %, integration {:.1f} %\n"
       "  memory per particle           {} bytes\n"
       "  narrow phase: fallbacks {}, failures {} (cumulative in the last repeat)\n",
-      scene, settled.particles.size(), extras["settle_time"], threads, steps, repeats,
+      scene, settled.particles.size(), extras["settle_time"], extras["settle_max_speed"], threads,
+      steps, repeats,
       median(cold.rates), median(cold.contact_rates), cold.contacts_per_particle,
       median(cold.narrow_rates), cold.pairs_per_particle, cold.box_per_particle,
       100.0 * last.seconds_pairs / total, 100.0 * last.seconds_particles / total,

@@ -29,6 +29,7 @@
 
 #include "bedsim/wire/channel.hpp"
 #include "bedsim/wire/message.hpp"
+#include "wire_topology.hpp"
 
 namespace {
 
@@ -316,44 +317,11 @@ void BM_StepSmall(benchmark::State& state) {
 void BM_Forward(benchmark::State& state) {
   const int transport = static_cast<int>(state.range(0));
   const auto cells = static_cast<std::size_t>(state.range(1));
-  Hub hub(endpoint(transport));
-  Peer dem(hub.endpoint(), pb::ROLE_DEM);
-  Peer fluid(hub.endpoint(), pb::ROLE_FLUID);
-  say_hello(dem);
-  say_hello(fluid);
-  hub.receive(kDeadline);
-  hub.receive(kDeadline);
-  std::atomic<bool> stop{false};
-  std::thread hub_thread([&] {
-    Frame frame;
-    while (!stop.load()) {
-      try {
-        hub.receive(frame, milliseconds(100));
-      } catch (const WireError& error) {
-        if (error.kind() == ErrorKind::Timeout) continue;
-        throw;
-      }
-      hub.send_bytes(frame.from == pb::ROLE_DEM ? pb::ROLE_FLUID : pb::ROLE_DEM, frame.bytes);
-    }
-  });
-  std::thread fluid_thread([&] {
-    pb::Envelope e;
-    while (!stop.load()) {
-      try {
-        fluid.receive(e, milliseconds(100));
-      } catch (const WireError& error) {
-        if (error.kind() == ErrorKind::Timeout) continue;
-        throw;
-      }
-      fluid.send(e, pb::ROLE_DEM);
-    }
-  });
+  bedsim::bench::ForwardingTopology wire(endpoint(transport), "wire_bench",
+                                         [](pb::Envelope& in) -> pb::Envelope& { return in; });
   pb::Envelope out, in;
   fill_step(out, cells);
-  time_round_trips(state, dem, out, in, pb::ROLE_FLUID);
-  stop = true;
-  hub_thread.join();
-  fluid_thread.join();
+  time_round_trips(state, wire.dem(), out, in, pb::ROLE_FLUID);
   report_payload(state, out, transport);
 }
 

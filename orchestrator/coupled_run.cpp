@@ -145,6 +145,18 @@ Prepared prepare(const RunOptions& o) {
     failures += "bedsim-dem refuses the case:\n" + p.dem_report;
   }
   const std::vector<std::string> fluid_check = fluid_check_command(p.settings, bin, tmp.string());
+  if (p.settings.backend == "replay") {
+    fs::remove_all(dir);
+    throw RunFailure(2, fmt::format("{}: fluid.backend = \"replay\" is not implemented yet; use "
+                                    "\"openfoam\", \"prescribed\" or \"none\"", o.case_file));
+  }
+  if (!fluid_check.empty() && ::access(fluid_check[0].c_str(), X_OK) != 0) {
+    fs::remove_all(dir);
+    throw RunFailure(2, fmt::format(
+        "{}: fluid.backend = \"{}\" needs {}, which this build does not have (the {} backend is "
+        "not implemented yet); use \"openfoam\", \"prescribed\" or \"none\"",
+        o.case_file, p.settings.backend, fluid_check[0], p.settings.backend));
+  }
   if (!fluid_check.empty() && capture(fluid_check, p.fluid_report) != 0) {
     failures += fmt::format("{} refuses the case:\n{}", fluid_check[0], p.fluid_report);
   }

@@ -170,18 +170,7 @@ TEST(Collision, DroppedCylinderEndsLyingOnItsSide) {
 // exactly those a brute-force narrow phase over all N^2/2 pairs finds, up to grazing contacts
 // within 1e-9 m of zero overlap (the solver's tolerance is 1e-11 m).
 TEST(Collision, EveryTouchingPairIsFound) {
-  SceneSpec spec;
-  const ContactLaw l = law(7000.0, 2000.0, 0.9, 0.3);
-  const Vec3 lo(0, 0, 0), hi(0.015, 0.015, 0.05);
-  spec.walls = box_walls(lo, hi);
-  spec.settings = settings(2e-5, Vec3(0, 0, -9.81), l, l, lo, hi);
-  Engine eng = make_engine(spec);
-  InsertionSpec ins;
-  ins.count = 100;
-  ins.lo = lo;
-  ins.hi = hi;
-  ins.seed = 21;
-  insert_particles(eng, ins);
+  Engine eng = poured_box(100, 21, Vec3(0.015, 0.015, 0.05));
   const Shape shape(pin());
   const double reach = 2.0 * shape.bounding_radius();
   std::uint64_t checked = 0, found = 0;
@@ -217,18 +206,7 @@ TEST(Collision, EveryTouchingPairIsFound) {
 TEST(Collision, BitIdenticalAcrossThreadCounts) {
   auto run = [](int threads) {
     omp_set_num_threads(threads);
-    SceneSpec spec;
-    const ContactLaw l = law(7000.0, 2000.0, 0.9, 0.3);
-    const Vec3 lo(0, 0, 0), hi(0.015, 0.015, 0.04);
-    spec.walls = box_walls(lo, hi);
-    spec.settings = settings(2e-5, Vec3(0, 0, -9.81), l, l, lo, hi);
-    Engine eng = make_engine(spec);
-    InsertionSpec ins;
-    ins.count = 40;
-    ins.lo = lo;
-    ins.hi = hi;
-    ins.seed = 9;
-    insert_particles(eng, ins);
+    Engine eng = poured_box(40, 9, Vec3(0.015, 0.015, 0.04));
     for (int s = 0; s < 3000; ++s) eng.step();
     return eng.particles();
   };

@@ -137,18 +137,7 @@ TEST(HeatTransfer, ParticleInHotStreamFollowsLumpedSolution) {
 // 1e-10 relative over 1e4 steps (particle-particle exchanges cancel pairwise), and the
 // accounting reports the particle-particle sum as zero to round-off.
 TEST(HeatTransfer, AdiabaticBedConservesThermalEnergy) {
-  SceneSpec spec;
-  const ContactLaw l = law(7000.0, 2000.0, 0.5, 0.3);
-  const Vec3 lo(0, 0, 0), hi(0.02, 0.02, 0.05);
-  spec.walls = box_walls(lo, hi);
-  spec.settings = settings(2e-5, Vec3(0, 0, -9.81), l, l, lo, hi);
-  Engine eng = make_engine(spec);
-  InsertionSpec ins;
-  ins.count = 150;
-  ins.lo = lo;
-  ins.hi = hi;
-  ins.seed = 5;
-  insert_particles(eng, ins);
+  Engine eng = poured_box(150, 5, Vec3(0.02, 0.02, 0.05), 0.5);
   eng.settings().heat.enabled = false;
   for (int s = 0; s < 10000; ++s) eng.step();  // pour into a bed
   eng.settings().heat.enabled = true;

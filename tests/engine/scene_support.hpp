@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "engine/engine.hpp"
+#include "engine/insertion.hpp"
 
 namespace bedsim::dem::test {
 
@@ -73,6 +74,24 @@ inline Engine make_engine(const SceneSpec& spec) {
   t.name = "p";
   t.material = 0;
   return Engine(spec.materials, {t}, spec.walls, spec.settings);
+}
+
+/// A pour: `count` of the paper's cylinders (steel, k_n 7000 N/m, k_t 2000 N/m, friction 0.3,
+/// restitution e) inserted at random (seed) into the closed box [0, hi], gravity on, dt 2e-5 s.
+inline Engine poured_box(std::size_t count, std::uint64_t seed, const Vec3& hi, double e = 0.9) {
+  SceneSpec spec;
+  const ContactLaw l = law(7000.0, 2000.0, e, 0.3);
+  const Vec3 lo(0, 0, 0);
+  spec.walls = box_walls(lo, hi);
+  spec.settings = settings(2e-5, Vec3(0, 0, -9.81), l, l, lo, hi);
+  Engine eng = make_engine(spec);
+  InsertionSpec ins;
+  ins.count = count;
+  ins.lo = lo;
+  ins.hi = hi;
+  ins.seed = seed;
+  insert_particles(eng, ins);
+  return eng;
 }
 
 /// Rotation taking the body z axis onto `axis`.

@@ -3,8 +3,9 @@
 // was not built (BEDSIM_OPENFOAM=OFF).
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
-#include <regex>
 
 #include "support/process_runner.hpp"
 
@@ -15,11 +16,13 @@ namespace fs = std::filesystem;
 
 bool have_openfoam() { return fs::exists(bin("bedsimFoam")); }
 
-/// The number after "key": in a JSON text (NaN if absent).
+/// The number after "key": in a JSON text (NaN if absent). (No std::regex: GCC 12 warns
+/// inside it under -Werror.)
 double json_number(const std::string& json, const std::string& key) {
-  std::smatch m;
-  const std::regex re("\"" + key + "\": (-?[0-9.eE+-]+)");
-  return std::regex_search(json, m, re) ? std::stod(m[1]) : std::nan("");
+  const std::string tag = "\"" + key + "\": ";
+  const std::size_t at = json.find(tag);
+  if (at == std::string::npos) return std::nan("");
+  return std::strtod(json.c_str() + at + tag.size(), nullptr);
 }
 
 // Scenario: the demo (150 steel cylinders settle, then 373 K gas at 2 m/s and a 373 K floor

@@ -155,6 +155,8 @@ TEST(BedsimRun, BadInputIsRefusedWithoutWritingAnything) {
       {"time step above the critical step", {"dem.dt=5e-4", "coupling.dt_cfd=1e-3"}, "critical step"},
       {"unknown section", {"physics.g=1"}, "physics"},
       {"bad restitution", {"dem.particle_particle.restitution=1.5"}, "restitution"},
+      {"a backend this build lacks", {"fluid.backend=builtin"}, "not implemented yet"},
+      {"a backend this build lacks", {"fluid.backend=replay"}, "not implemented yet"},
   };
   for (const BadInput& b : cases) {
     const fs::path out = tmp.path() / "out";
