@@ -136,7 +136,7 @@ TEST(Collision, ElasticBoxConservesEnergy) {
   struct Case { const char* name; ShapeParams shape; double bound; };
   for (const Case& c : {Case{"sphere", ShapeParams{1.65e-3, 1.65e-3, 1.65e-3, 2, 2}, 1e-4},
                         Case{"ellipsoid 1 x 1 x 3 mm", ShapeParams{1e-3, 1e-3, 3e-3, 2, 2}, 1e-4},
-                        Case{"cylinder s1 = 20", pin(), 5e-2}}) {
+                        Case{"cylinder s1 = 20", pin(), 2e-2}}) {
     std::uint64_t contacts = 0;
     const double worst = elastic_box_energy_error(c.shape, contacts);
     std::printf("  %s: %llu particle contact-steps, worst relative energy error %.3g\n", c.name,
