@@ -14,7 +14,8 @@
 //   messages  building the ParticleToFluid from the fields, encode and send, and the wait for
 //             and decode of the FluidToParticle (two hub hops and the fluid peer's re-encode;
 //             the prescribed gas does no other work)
-// and reports medians per step and the share of mapping + messages in the step.
+// and reports medians per step and the share of mapping + messages in the step. The messages
+// are read and written by bedsim-dem's own code (server/exchange_message.hpp).
 // The settled bed is dem_scene_bench's cache (run `dem_scene_bench --scene fluidized-bed`
 // first).
 #include <CLI/CLI.hpp>
@@ -36,6 +37,7 @@
 #include "wire_topology.hpp"
 #include "coupling/coupler.hpp"
 #include "io/checkpoint.hpp"
+#include "server/exchange_message.hpp"
 
 using namespace bedsim::dem;
 using namespace bedsim::wire;
@@ -64,11 +66,6 @@ FluidMesh box_mesh(const Vec3& lo, const Vec3& hi, const std::array<std::uint32_
     }
   }
   return m;
-}
-
-void set_field(google::protobuf::RepeatedField<double>* dst, const std::vector<double>& src) {
-  dst->Resize(static_cast<int>(src.size()), 0.0);
-  std::copy(src.begin(), src.end(), dst->mutable_data());
 }
 
 void fill_constant(google::protobuf::RepeatedField<double>* dst, std::size_t n, double v) {
@@ -156,25 +153,12 @@ int main(int argc, char** argv) {
       pb::ParticleToFluid& p = *out.mutable_particle_to_fluid();
       p.set_step(static_cast<std::uint64_t>(s));
       p.set_time(e.time());
-      set_field(p.mutable_voidage(), fields.voidage);
-      set_field(p.mutable_drag_coefficient(), fields.drag_coefficient);
-      set_field(p.mutable_drag_coefficient_velocity(), fields.drag_coefficient_velocity);
-      set_field(p.mutable_explicit_force(), fields.explicit_force);
-      set_field(p.mutable_heat_coefficient(), fields.heat_coefficient);
-      set_field(p.mutable_heat_coefficient_temperature(), fields.heat_coefficient_temperature);
+      write_exchange(fields, p);
       dem.send(out, pb::ROLE_FLUID);
       dem.receive(in, kDeadline);
       check_array_lengths(in, n_cells);
       const auto t1 = Clock::now();
-      const pb::FluidToParticle& g = in.fluid_to_particle();
-      GasFields gf;
-      gf.velocity = g.velocity().data();
-      gf.temperature = g.temperature().data();
-      gf.density = g.density().data();
-      gf.viscosity = g.viscosity().data();
-      gf.conductivity = g.conductivity().data();
-      gf.heat_capacity = g.heat_capacity().data();
-      coupler.gas_to_particles(gf, fields.voidage, e);
+      coupler.gas_to_particles(gas_fields(in.fluid_to_particle()), fields.voidage, e);
       e.fluid().active = true;
       e.exchange().reset(e.size());
       const auto t2 = Clock::now();

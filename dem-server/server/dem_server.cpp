@@ -16,6 +16,7 @@
 #include "io/checkpoint.hpp"
 #include "io/observables.hpp"
 #include "io/snapshot.hpp"
+#include "server/exchange_message.hpp"
 
 namespace bedsim::dem {
 
@@ -55,10 +56,6 @@ FluidMesh to_fluid_mesh(const pb::MeshDescription& m) {
   return f;
 }
 
-void set_field(google::protobuf::RepeatedField<double>* dst, const std::vector<double>& src) {
-  dst->Resize(static_cast<int>(src.size()), 0.0);
-  std::copy(src.begin(), src.end(), dst->mutable_data());
-}
 
 class DemServer {
  public:
@@ -275,12 +272,7 @@ void DemServer::fresh_start() {
   p.set_step(0);
   p.set_time(engine_->time());
   if (coupler_) {
-    set_field(p.mutable_voidage(), fields_.voidage);
-    set_field(p.mutable_drag_coefficient(), fields_.drag_coefficient);
-    set_field(p.mutable_drag_coefficient_velocity(), fields_.drag_coefficient_velocity);
-    set_field(p.mutable_explicit_force(), fields_.explicit_force);
-    set_field(p.mutable_heat_coefficient(), fields_.heat_coefficient);
-    set_field(p.mutable_heat_coefficient_temperature(), fields_.heat_coefficient_temperature);
+    write_exchange(fields_, p);
   }
   (*p.mutable_diagnostics())["particles"] = static_cast<double>(engine_->size());
   peer_->send(env, pb::ROLE_FLUID);
@@ -346,14 +338,7 @@ void DemServer::advance(const pb::FluidToParticle& gas) {
   }
   Engine& e = *engine_;
   if (coupler_) {
-    GasFields g;
-    g.velocity = gas.velocity().data();
-    g.temperature = gas.temperature().data();
-    g.density = gas.density().data();
-    g.viscosity = gas.viscosity().data();
-    g.conductivity = gas.conductivity().data();
-    g.heat_capacity = gas.heat_capacity().data();
-    coupler_->gas_to_particles(g, fields_.voidage, e);
+    coupler_->gas_to_particles(gas_fields(gas), fields_.voidage, e);
     e.fluid().active = true;
   }
   e.exchange().reset(e.size());
@@ -373,12 +358,7 @@ void DemServer::send_particle_to_fluid() {
   p.set_step(step_);
   p.set_time(engine_->time());
   if (coupler_) {
-    set_field(p.mutable_voidage(), fields_.voidage);
-    set_field(p.mutable_drag_coefficient(), fields_.drag_coefficient);
-    set_field(p.mutable_drag_coefficient_velocity(), fields_.drag_coefficient_velocity);
-    set_field(p.mutable_explicit_force(), fields_.explicit_force);
-    set_field(p.mutable_heat_coefficient(), fields_.heat_coefficient);
-    set_field(p.mutable_heat_coefficient_temperature(), fields_.heat_coefficient_temperature);
+    write_exchange(fields_, p);
     (*p.mutable_diagnostics())["min_voidage"] = fields_.min_voidage;
     (*p.mutable_diagnostics())["particles_outside_fluid"] =
         static_cast<double>(coupler_->stats().particles_outside);
