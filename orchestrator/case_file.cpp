@@ -29,7 +29,7 @@ const std::vector<KeySpec>& orchestrator_keys() {
       {"run.heartbeat_timeout", "number", "s", "10", "A peer silent this long counts as gone"},
       {"fluid", "table", "-", "backend none", "The gas"},
       {"fluid.backend", "string", "-", "\"none\"",
-       "\"none\" (DEM only), \"prescribed\" or \"openfoam\" (\"builtin\" and \"replay\": not implemented yet)"},
+       "\"none\" (DEM only), \"prescribed\", \"builtin\" (bedsim-fluid) or \"openfoam\"; recorded fluid messages: `bedsim replay FILE --side dem`"},
       {"fluid.openfoam", "table", "-", "-", "bedsimFoam settings (written to constant/bedsimProperties)"},
       {"fluid.openfoam.template", "string", "-", "\"openfoam\"",
        "OpenFOAM case folder (system/, constant/, 0/), relative to the case file"},

@@ -147,15 +147,16 @@ Prepared prepare(const RunOptions& o) {
   const std::vector<std::string> fluid_check = fluid_check_command(p.settings, bin, tmp.string());
   if (p.settings.backend == "replay") {
     fs::remove_all(dir);
-    throw RunFailure(2, fmt::format("{}: fluid.backend = \"replay\" is not implemented yet; use "
-                                    "\"openfoam\", \"prescribed\" or \"none\"", o.case_file));
+    throw RunFailure(2, fmt::format("{}: fluid.backend = \"replay\" is not a backend of `bedsim "
+                                    "run`: to run the DEM against a recording's fluid messages use "
+                                    "`bedsim replay FILE --side dem`", o.case_file));
   }
   if (!fluid_check.empty() && ::access(fluid_check[0].c_str(), X_OK) != 0) {
     fs::remove_all(dir);
     throw RunFailure(2, fmt::format(
-        "{}: fluid.backend = \"{}\" needs {}, which this build does not have (the {} backend is "
-        "not implemented yet); use \"openfoam\", \"prescribed\" or \"none\"",
-        o.case_file, p.settings.backend, fluid_check[0], p.settings.backend));
+        "{}: fluid.backend = \"{}\" needs {}, which this build does not have (build it: "
+        "scripts/build); or use another backend",
+        o.case_file, p.settings.backend, fluid_check[0]));
   }
   if (!fluid_check.empty() && capture(fluid_check, p.fluid_report) != 0) {
     failures += fmt::format("{} refuses the case:\n{}", fluid_check[0], p.fluid_report);
@@ -213,8 +214,9 @@ struct ConductorState {
 
 class CoupledRun {
  public:
-  CoupledRun(Prepared p, fs::path dir, std::string record, bool resume)
-      : p_(std::move(p)), dir_(std::move(dir)), record_(std::move(record)), resume_(resume) {}
+  CoupledRun(Prepared p, fs::path dir, std::string record, double record_limit_mb, bool resume)
+      : p_(std::move(p)), dir_(std::move(dir)), record_(std::move(record)),
+        record_limit_bytes_(record_limit_mb * 1e6), resume_(resume) {}
   int run();
 
  private:
@@ -234,11 +236,15 @@ class CoupledRun {
   void check_children();
   void send(pb::Role to, pb::Envelope& env);
   void forward(pb::Role to, const std::string& bytes, pb::Role from);
+  /// Appends a message to the recording; closes it, with a message, once it would pass
+  /// --record-limit (the messages up to there make a valid, shorter recording).
+  void record(std::uint64_t sequence, pb::Role from, pb::Role to, const std::string& bytes);
   ChildProcess* child_for(pb::Role r);
 
   Prepared p_;
   fs::path dir_;
   std::string record_;
+  double record_limit_bytes_ = 0.0;  // 0: no limit
   bool resume_;
   std::unique_ptr<wire::Hub> hub_;
   std::unique_ptr<wire::RecordingWriter> recorder_;
@@ -286,9 +292,7 @@ void CoupledRun::check_children() {
 
 void CoupledRun::send(pb::Role to, pb::Envelope& env) {
   hub_->send(to, env);
-  if (recorder_) {
-    recorder_->write(env.sequence(), pb::ROLE_ORCHESTRATOR, to, env.SerializeAsString());
-  }
+  if (recorder_) record(env.sequence(), pb::ROLE_ORCHESTRATOR, to, env.SerializeAsString());
 }
 
 void CoupledRun::forward(pb::Role to, const std::string& bytes, pb::Role /*from*/) {
@@ -297,9 +301,27 @@ void CoupledRun::forward(pb::Role to, const std::string& bytes, pb::Role /*from*
   hub_->send_bytes(to, bytes);
 }
 
+void CoupledRun::record(std::uint64_t sequence, pb::Role from, pb::Role to, const std::string& bytes) {
+  if (record_limit_bytes_ > 0.0 &&
+      static_cast<double>(recorder_->bytes_written() + bytes.size() + 64) > record_limit_bytes_) {
+    const std::uint64_t n = recorder_->records_written(), size = recorder_->bytes_written();
+    recorder_.reset();  // flushes and closes
+    const std::string msg = fmt::format(
+        "the recording {} reached --record-limit {:.6g} MB at coupling step {} ({} records, {} "
+        "bytes): recording stopped, the run goes on; `bedsim replay` replays what it holds",
+        record_, record_limit_bytes_ / 1e6, state_.step, n, size);
+    std::cerr << "bedsim: " << msg << "\n";
+    progress_.note("bedsim", msg);
+    return;
+  }
+  recorder_->write(sequence, from, to, bytes);
+}
+
 const pb::Envelope& CoupledRun::await(pb::Role from, pb::Envelope::PayloadCase expected,
                                       std::string* bytes) {
-  const auto deadline = Clock::now() + std::chrono::duration<double>(p_.settings.step_timeout);
+  // run.step_timeout bounds a silence, not the work: a peer's Progress (a long settling, say)
+  // starts the wait afresh.
+  auto deadline = Clock::now() + std::chrono::duration<double>(p_.settings.step_timeout);
   while (true) {
     // Messages first, then the children's status: a peer may answer and exit at once (STOP),
     // and its answer must not be lost to the news of its exit.
@@ -336,9 +358,10 @@ const pb::Envelope& CoupledRun::await(pb::Role from, pb::Envelope::PayloadCase e
       throw;
     }
     wire::parse_envelope(frame.bytes, in_);
-    if (recorder_) recorder_->write(in_.sequence(), frame.from, in_.receiver(), frame.bytes);
+    if (recorder_) record(in_.sequence(), frame.from, in_.receiver(), frame.bytes);
     if (in_.payload_case() == pb::Envelope::kProgress) {
       progress_.note(wire::role_name(frame.from), in_.progress().message());
+      if (frame.from == from) deadline = Clock::now() + std::chrono::duration<double>(p_.settings.step_timeout);
       continue;
     }
     if (in_.payload_case() == pb::Envelope::kError) {
@@ -361,16 +384,11 @@ const pb::Envelope& CoupledRun::await(pb::Role from, pb::Envelope::PayloadCase e
 void CoupledRun::start_children() {
   const std::string bin = executable_dir();
   fs::create_directories(dir_ / "logs");
-  // A private directory for the ipc socket (0700); the run directory itself when its path is
-  // short enough for the 107-byte limit, else one under /tmp.
-  sock_dir_ = dir_ / ".ipc";
-  if ((sock_dir_ / "hub.sock").string().size() + 6 > 100) {
-    char t[] = "/tmp/bedsim-ipc-XXXXXX";
-    const char* d = ::mkdtemp(t);
-    if (d == nullptr) throw RunFailure(3, "cannot create a private socket directory in /tmp");
-    sock_dir_ = d;
+  try {
+    sock_dir_ = private_socket_dir(dir_.string());
+  } catch (const std::runtime_error& e) {
+    throw RunFailure(3, e.what());
   }
-  fs::remove_all(sock_dir_ / "hub.sock");
   const std::string endpoint = wire::ipc_endpoint(sock_dir_.string(), "hub");
   wire::ChannelOptions ch;
   ch.heartbeat_interval_ms = p_.settings.heartbeat_interval_ms;
@@ -381,22 +399,13 @@ void CoupledRun::start_children() {
     h.set_case_hash(p_.hash);
     h.set_case_text(p_.text);
     h.set_software_version(wire::kSoftwareVersion);
+    h.set_case_directory(fs::absolute(p_.loaded.directory).string());
     recorder_ = std::make_unique<wire::RecordingWriter>(record_, h);
   }
   const fs::path ckpt = resume_ ? fs::path(read_text(dir_ / "checkpoints" / "latest")) : fs::path();
-  std::vector<std::string> dem = {bin + "/bedsim-dem", "serve",
-                                  "--endpoint", endpoint,
-                                  "--case", (dir_ / "case.resolved.toml").string(),
-                                  "--case-hash", p_.hash,
-                                  "--out", dir_.string(),
-                                  "--threads", std::to_string(p_.settings.threads),
-                                  "--heartbeat-interval-ms", std::to_string(p_.settings.heartbeat_interval_ms),
-                                  "--heartbeat-timeout-ms", std::to_string(p_.settings.heartbeat_timeout_ms),
-                                  "--step-timeout-ms", std::to_string(static_cast<long>(1000.0 * p_.settings.step_timeout))};
-  if (resume_) {
-    dem.push_back("--resume");
-    dem.push_back((dir_ / "checkpoints" / ckpt / "dem.state").string());
-  }
+  const std::vector<std::string> dem =
+      dem_command(p_.settings, bin, dir_.string(), endpoint, p_.hash,
+                  resume_ ? (dir_ / "checkpoints" / ckpt / "dem.state").string() : "");
   dem_.emplace("bedsim-dem", dem, (dir_ / "logs" / "dem.log").string());
   FluidLaunch launch = prepare_fluid(p_.settings, p_.loaded.directory, dir_, bin, endpoint, p_.hash,
                                      resume_ ? (dir_ / "checkpoints" / ckpt / "fluid").string() : "");
@@ -438,7 +447,7 @@ void CoupledRun::handshake() {
       throw RunFailure(3, fmt::format("{} sent {} before its Hello", wire::role_name(frame.from),
                                       wire::payload_name(env)));
     }
-    if (recorder_) recorder_->write(env.sequence(), frame.from, env.receiver(), frame.bytes);
+    if (recorder_) record(env.sequence(), frame.from, env.receiver(), frame.bytes);
     try {
       wire::check_hello(env.hello(), p_.hash);
     } catch (const wire::WireError& e) {
@@ -597,7 +606,7 @@ void CoupledRun::loop() {
       e.set_sequence(k + 1);
       f2p_bytes = e.SerializeAsString();
       f2p = e;
-      if (recorder_) recorder_->write(e.sequence(), pb::ROLE_ORCHESTRATOR, pb::ROLE_DEM, f2p_bytes);
+      if (recorder_) record(e.sequence(), pb::ROLE_ORCHESTRATOR, pb::ROLE_DEM, f2p_bytes);
     }
     state_.step = k;
     state_.time = t;
@@ -766,7 +775,7 @@ int run_command(const RunOptions& o) {
   write_text(dir / "case.toml", read_text(o.case_file));
   write_text(dir / "case.resolved.toml", p.text);
   write_text(dir / "case.dir", fs::absolute(p.loaded.directory).string());
-  return CoupledRun(std::move(p), dir, o.record, false).run();
+  return CoupledRun(std::move(p), dir, o.record, o.record_limit_mb, false).run();
 }
 
 int resume_command(const std::string& run_dir, double end_time, int threads) {
@@ -797,7 +806,7 @@ int resume_command(const std::string& run_dir, double end_time, int threads) {
     return e.exit_status;
   }
   if (end_time > 0.0 || threads > 0) write_text(dir / "case.resolved.toml", p.text);
-  return CoupledRun(std::move(p), dir, "", true).run();
+  return CoupledRun(std::move(p), dir, "", 0.0, true).run();
 }
 
 }  // namespace bedsim::orch

@@ -26,6 +26,7 @@ struct RunOptions {
   double end_time = -1.0;         // --end-time (overrides run.end_time) or < 0
   int threads = 0;                // --threads (overrides run.threads) or 0
   std::string record;             // --record FILE or empty
+  double record_limit_mb = 0.0;   // --record-limit: stop recording past this size (0: none)
   bool force = false;             // --force: replace an existing run directory
 };
 

@@ -1,5 +1,6 @@
 #include "fluid_backend.hpp"
 
+#include <stdlib.h>
 #include <sys/wait.h>
 
 #include <fmt/format.h>
@@ -112,6 +113,37 @@ FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
     return l;
   }
   throw std::runtime_error("fluid backend '" + s.backend + "' is not available in this build");
+}
+
+std::vector<std::string> dem_command(const RunSettings& s, const std::string& bin,
+                                     const std::string& run_dir, const std::string& endpoint,
+                                     const std::string& hash, const std::string& resume_state) {
+  std::vector<std::string> dem = {bin + "/bedsim-dem", "serve",
+                                  "--endpoint", endpoint,
+                                  "--case", (fs::path(run_dir) / "case.resolved.toml").string(),
+                                  "--case-hash", hash,
+                                  "--out", run_dir,
+                                  "--threads", std::to_string(s.threads),
+                                  "--heartbeat-interval-ms", std::to_string(s.heartbeat_interval_ms),
+                                  "--heartbeat-timeout-ms", std::to_string(s.heartbeat_timeout_ms),
+                                  "--step-timeout-ms", std::to_string(static_cast<long>(1000.0 * s.step_timeout))};
+  if (!resume_state.empty()) {
+    dem.push_back("--resume");
+    dem.push_back(resume_state);
+  }
+  return dem;
+}
+
+std::string private_socket_dir(const std::string& run_dir) {
+  fs::path dir = fs::path(run_dir) / ".ipc";
+  if ((dir / "hub.sock").string().size() + 6 > 100) {
+    char t[] = "/tmp/bedsim-ipc-XXXXXX";
+    const char* d = ::mkdtemp(t);
+    if (d == nullptr) throw std::runtime_error("cannot create a private socket directory in /tmp");
+    dir = d;
+  }
+  fs::remove_all(dir / "hub.sock");
+  return dir.string();
 }
 
 }  // namespace bedsim::orch

@@ -1,9 +1,11 @@
 // bedsim: the orchestrator of a CFD-DEM heat-transfer run.
 //
 //   bedsim run CASE [--fluid openfoam|builtin|prescribed|none] [--set KEY=VALUE]... [--out DIR]
-//                   [--end-time T] [--threads N] [--record FILE] [--force]
+//                   [--end-time T] [--threads N] [--record FILE [--record-limit MB]] [--force]
 //   bedsim check CASE [--fluid ...] [--set KEY=VALUE]...
 //   bedsim resume DIR [--end-time T] [--threads N]
+//   bedsim replay FILE --side dem|fluid [--tolerance T] [--set KEY=VALUE]... [--out DIR]
+//   bedsim replay FILE --list
 //   bedsim keys [--markdown]
 #include <CLI/CLI.hpp>
 
@@ -12,6 +14,7 @@
 #include "case_file.hpp"
 #include "coupled_run.hpp"
 #include "process.hpp"
+#include "replay.hpp"
 
 #include <unistd.h>
 
@@ -32,6 +35,9 @@ int main(int argc, char** argv) {
   add_case_options(run_cmd);
   run_cmd->add_option("--out", run.out_dir, "Run directory (default runs/<case name>)");
   run_cmd->add_option("--record", run.record, "Record every message to FILE");
+  run_cmd->add_option("--record-limit", run.record_limit_mb,
+                      "Stop recording (the run goes on) before the file passes this many MB")
+      ->check(CLI::NonNegativeNumber);
   run_cmd->add_flag("--force", run.force, "Replace an existing run directory");
 
   CLI::App* check_cmd = app.add_subcommand("check", "Validate a case, print models and limits; run nothing");
@@ -44,6 +50,22 @@ int main(int argc, char** argv) {
   resume_cmd->add_option("dir", resume_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
   resume_cmd->add_option("--end-time", resume_end, "A later end time, s");
   resume_cmd->add_option("--threads", resume_threads, "DEM threads")->check(CLI::PositiveNumber);
+
+  bedsim::orch::ReplayOptions replay;
+  CLI::App* replay_cmd = app.add_subcommand(
+      "replay", "Feed one live side a recording's inputs and compare its outputs with the recorded ones");
+  replay_cmd->add_option("file", replay.file, "Recording (bedsim run --record FILE)")->required()->check(CLI::ExistingFile);
+  replay_cmd->add_option("--side", replay.side, "The side to run live: dem or fluid")
+      ->check(CLI::IsMember({"dem", "fluid"}));
+  replay_cmd->add_flag("--list", replay.list, "Summarise the recording; start nothing");
+  replay_cmd->add_option("--tolerance", replay.tolerance,
+                         "Relative tolerance against each field's largest magnitude (default 0: bit for bit)");
+  replay_cmd->add_option("--set", replay.sets, "Override a key of the recorded case, KEY=VALUE");
+  replay_cmd->add_option("--out", replay.out_dir, "Where the live side writes (default a new /tmp directory)");
+  replay_cmd->add_option("--case-dir", replay.case_dir,
+                         "Directory the recorded case's relative paths refer to (default the recorded one)");
+  replay_cmd->add_option("--threads", replay.threads, "DEM threads (default the recorded case's)")
+      ->check(CLI::PositiveNumber);
 
   std::vector<std::string> plot_dirs;
   std::string plot_out;
@@ -63,6 +85,7 @@ int main(int argc, char** argv) {
   if (*run_cmd) return bedsim::orch::run_command(run);
   if (*check_cmd) return bedsim::orch::check_command(run);
   if (*resume_cmd) return bedsim::orch::resume_command(resume_dir, resume_end, resume_threads);
+  if (*replay_cmd) return bedsim::orch::replay_command(replay);
   if (*plot_cmd) {
     std::vector<std::string> command = {"/usr/bin/python3", bedsim::orch::executable_dir() + "/bedsim_plot.py"};
     command.insert(command.end(), plot_dirs.begin(), plot_dirs.end());

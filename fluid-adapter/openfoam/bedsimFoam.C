@@ -97,28 +97,6 @@ enum arrayBit : Foam::label
     hasHeatTemperature = 32
 };
 
-//- The Error code that names a wire failure
-pb::Error::Code errorCode(const wire::ErrorKind kind)
-{
-    switch (kind)
-    {
-        case wire::ErrorKind::VersionMismatch:
-            return pb::Error::CODE_VERSION_MISMATCH;
-        case wire::ErrorKind::SchemaMismatch:
-            return pb::Error::CODE_SCHEMA_MISMATCH;
-        case wire::ErrorKind::CaseMismatch:
-            return pb::Error::CODE_CASE_MISMATCH;
-        case wire::ErrorKind::Malformed:
-        case wire::ErrorKind::ArrayLength:
-        case wire::ErrorKind::Protocol:
-            return pb::Error::CODE_BAD_MESSAGE;
-        case wire::ErrorKind::Io:
-            return pb::Error::CODE_IO;
-        default:
-            return pb::Error::CODE_INTERNAL;
-    }
-}
-
 //- A protocol violation by the other side
 wire::WireError protocolError(const std::string& message)
 {
@@ -580,7 +558,7 @@ int runSolver(Foam::argList& args)
          && err.kind() != wire::ErrorKind::Remote
         )
         {
-            link->sendError(errorCode(err.kind()), err.what());
+            link->sendError(wire::error_code(err.kind()), err.what());
         }
     }
     catch (const Foam::IOerror& err)

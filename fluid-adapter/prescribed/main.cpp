@@ -15,6 +15,8 @@
 
 #include "bedsim/wire/channel.hpp"
 #include "bedsim/wire/message.hpp"
+#include "common/box_mesh.hpp"
+#include "common/serve_cli.hpp"
 #include "prescribed/prescribed_gas.hpp"
 
 namespace pb = ::bedsim::coupling::v1;
@@ -23,53 +25,10 @@ namespace wire = bedsim::wire;
 
 namespace {
 
-struct Options {
-  std::string endpoint, case_file, case_hash, out, resume;
-  int heartbeat_interval_ms = 1000, heartbeat_timeout_ms = 10000;
-};
+using Options = bedsim::fluid::ServeOptions;
 
 void fill_mesh(const PrescribedGas& g, pb::MeshDescription& m) {
-  const int nx = g.cells[0], ny = g.cells[1], nz = g.cells[2];
-  const std::size_t n = static_cast<std::size_t>(nx) * ny * nz;
-  double h[3];
-  for (int d = 0; d < 3; ++d) h[d] = (g.hi[d] - g.lo[d]) / g.cells[d];
-  m.set_cell_count(n);
-  for (int k = 0; k < nz; ++k) {
-    for (int j = 0; j < ny; ++j) {
-      for (int i = 0; i < nx; ++i) {
-        m.add_centres(g.lo[0] + (i + 0.5) * h[0]);
-        m.add_centres(g.lo[1] + (j + 0.5) * h[1]);
-        m.add_centres(g.lo[2] + (k + 0.5) * h[2]);
-        m.add_volumes(h[0] * h[1] * h[2]);
-      }
-    }
-  }
-  for (int d = 0; d < 3; ++d) {
-    m.add_bounds_min(g.lo[d]);
-    m.add_bounds_max(g.hi[d]);
-  }
-  // The lattice is the grid itself: voxel (i, j, k) is cell i + nx (j + ny k).
-  pb::Lattice& l = *m.mutable_lattice();
-  for (int d = 0; d < 3; ++d) {
-    l.add_origin(g.lo[d]);
-    l.add_spacing(h[d]);
-    l.add_dimensions(static_cast<std::uint32_t>(g.cells[d]));
-  }
-  for (std::size_t c = 0; c < n; ++c) l.add_cell(static_cast<std::int32_t>(c));
-  const double ax = (g.hi[0] - g.lo[0]), ay = (g.hi[1] - g.lo[1]), az = (g.hi[2] - g.lo[2]);
-  auto patch = [&](const char* name, const char* kind, double area, std::uint64_t faces) {
-    pb::Patch& p = *m.add_patches();
-    p.set_name(name);
-    p.set_kind(kind);
-    p.set_area(area);
-    p.set_face_count(faces);
-  };
-  patch("inlet", "inlet", ax * ay, static_cast<std::uint64_t>(nx) * ny);
-  patch("outlet", "outlet", ax * ay, static_cast<std::uint64_t>(nx) * ny);
-  patch("walls", "wall", 2.0 * (ax + ay) * az, 2ull * (nx + ny) * nz);
-  m.add_gravity(0.0);
-  m.add_gravity(0.0);
-  m.add_gravity(-9.81);
+  bedsim::fluid::fill_box_mesh(g.lo, g.hi, g.cells, {0.0, 0.0, -9.81}, m);
 }
 
 struct Totals {
@@ -211,31 +170,17 @@ int serve(const Options& o) {
 
 int main(int argc, char** argv) {
   CLI::App app{"bedsim-fluid-prescribed: a prescribed gas state over the coupling protocol"};
-  app.require_subcommand(1);
-  Options o;
-  CLI::App* serve_cmd = app.add_subcommand("serve", "Serve the gas of a case");
-  serve_cmd->add_option("--endpoint", o.endpoint)->required();
-  serve_cmd->add_option("--case", o.case_file)->required();
-  serve_cmd->add_option("--case-hash", o.case_hash)->required();
-  serve_cmd->add_option("--out", o.out)->required();
-  serve_cmd->add_option("--resume", o.resume);
-  serve_cmd->add_option("--heartbeat-interval-ms", o.heartbeat_interval_ms);
-  serve_cmd->add_option("--heartbeat-timeout-ms", o.heartbeat_timeout_ms);
-  std::string check_case;
-  CLI::App* check_cmd = app.add_subcommand("check", "Validate [fluid.prescribed]");
-  check_cmd->add_option("case", check_case)->required();
-  bool markdown = false;
-  CLI::App* keys_cmd = app.add_subcommand("keys", "List the keys");
-  keys_cmd->add_flag("--markdown", markdown);
+  bedsim::fluid::BackendCli cli;
+  cli.add_to(app, "Validate [fluid.prescribed]");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
-  if (*serve_cmd) return serve(o);
-  if (*check_cmd) {
+  if (*cli.serve_cmd) return serve(cli.serve);
+  if (*cli.check_cmd) {
     try {
-      const PrescribedGas g = bedsim::fluid::read_prescribed(bedsim::config::load_case(check_case), check_case);
+      const PrescribedGas g = bedsim::fluid::read_prescribed(bedsim::config::load_case(cli.check_case), cli.check_case);
       std::cout << fmt::format("prescribed gas: {} x {} x {} cells, T = {} K, u = ({}, {}, {}) m/s, "
                                "properties {}{}\n",
                                g.cells[0], g.cells[1], g.cells[2], g.temperature, g.velocity[0],
@@ -247,7 +192,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  if (*keys_cmd) {
+  if (*cli.keys_cmd) {
     std::cout << bedsim::config::markdown(bedsim::fluid::prescribed_keys(), "Prescribed gas keys (bedsim-fluid-prescribed)");
   }
   return 0;

@@ -6,7 +6,10 @@
 Writes into RUN_DIR/plots/ (or --out): temperatures.png (mean with +-1 std band, min, max),
 surface.png (the bed seen from above: mean and maximum), heat_rates.png (wall conduction and
 convection into the particles), orientation.png (fractions over time and averaged over the
-run). With several runs the curves are overlaid, one line per run, with a legend.
+run). With several runs the curves are overlaid, one line per run, with a legend, and
+comparison.png shows each later run's difference from the first (the reference) over time:
+mean, surface mean and maximum particle temperature and the gas pressure drop, with each
+run's wall time (run.json) in the legend.
 Runs with Debian's python3-matplotlib (/usr/bin/python3).
 """
 import argparse
@@ -38,6 +41,62 @@ def read_series(run):
 
 def label_of(run):
     return os.path.basename(os.path.normpath(run))
+
+
+def wall_seconds(run):
+    """timings.wall_seconds of run.json, or None."""
+    import json
+    try:
+        with open(os.path.join(run, "run.json")) as f:
+            return float(json.load(f)["timings"]["wall_seconds"])
+    except (OSError, KeyError, ValueError, TypeError):
+        return None
+
+
+def at_times(t_ref, t, v):
+    """v(t) linearly interpolated at the times t_ref (NaN outside t)."""
+    out = []
+    j = 0
+    for x in t_ref:
+        while j + 1 < len(t) and t[j + 1] < x:
+            j += 1
+        if j + 1 < len(t) and t[j] <= x <= t[j + 1]:
+            w = 0.0 if t[j + 1] == t[j] else (x - t[j]) / (t[j + 1] - t[j])
+            out.append(v[j] + w * (v[j + 1] - v[j]))
+        elif len(t) == 1 and x == t[0]:
+            out.append(v[0])
+        else:
+            out.append(float("nan"))
+    return out
+
+
+def comparison(runs, series, out):
+    """Differences of each later run from the first, against time (comparison.png)."""
+    ref_name, ref = series[0]
+    quantities = [("T_mean", "mean particle T (K)"), ("T_surface_mean", "surface mean T (K)"),
+                  ("T_max", "maximum particle T (K)"), ("fluid_dp_inlet_outlet", "pressure drop (Pa)")]
+    quantities = [(k, n) for k, n in quantities if k in ref and all(k in s for _, s in series)]
+    if not quantities:
+        return
+    fig, axes = plt.subplots(len(quantities), 1, figsize=(7, 2.3 * len(quantities) + 0.6), sharex=True)
+    if len(quantities) == 1:
+        axes = [axes]
+    walls = [wall_seconds(r) for r in runs]
+    for ax, (key, name) in zip(axes, quantities):
+        for k, ((run_name, s), wall) in enumerate(zip(series[1:], walls[1:]), start=1):
+            other = at_times(ref["time"], s["time"], s[key])
+            diff = [b - a for a, b in zip(ref[key], other)]
+            label = f"{run_name} - {ref_name}"
+            if wall is not None and walls[0] is not None:
+                label += f" (wall {wall:.0f} s vs {walls[0]:.0f} s)"
+            ax.plot(ref["time"], diff, color=f"C{k}", label=label)
+        ax.axhline(0.0, color="0.5", lw=0.8)
+        ax.set_ylabel(name, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0].set_title(f"Difference from {ref_name}")
+    axes[0].legend(fontsize=7)
+    axes[-1].set_xlabel("time (s)")
+    save(fig, out, "comparison.png")
 
 
 def save(fig, out, name):
@@ -121,6 +180,8 @@ def main():
     if many:
         ax2.legend(fontsize=8)
     save(fig, out, "orientation.png")
+    if many:
+        comparison(a.runs, series, out)
     return 0
 
 

@@ -177,6 +177,19 @@ void check_array_lengths(const pb::Envelope& envelope, std::uint64_t cell_count)
   }
 }
 
+pb::Error::Code error_code(ErrorKind kind) {
+  switch (kind) {
+    case ErrorKind::VersionMismatch: return pb::Error::CODE_VERSION_MISMATCH;
+    case ErrorKind::SchemaMismatch: return pb::Error::CODE_SCHEMA_MISMATCH;
+    case ErrorKind::CaseMismatch: return pb::Error::CODE_CASE_MISMATCH;
+    case ErrorKind::Malformed:
+    case ErrorKind::ArrayLength:
+    case ErrorKind::Protocol: return pb::Error::CODE_BAD_MESSAGE;
+    case ErrorKind::Io: return pb::Error::CODE_IO;
+    default: return pb::Error::CODE_INTERNAL;
+  }
+}
+
 void check_hello(const pb::Hello& theirs, const std::string& our_case_hash) {
   const std::string who = peer_label(theirs.role());
   if (theirs.protocol_version() != kProtocolVersion) {

@@ -155,8 +155,8 @@ TEST(BedsimRun, BadInputIsRefusedWithoutWritingAnything) {
       {"time step above the critical step", {"dem.dt=5e-4", "coupling.dt_cfd=1e-3"}, "critical step"},
       {"unknown section", {"physics.g=1"}, "physics"},
       {"bad restitution", {"dem.particle_particle.restitution=1.5"}, "restitution"},
-      {"a backend this build lacks", {"fluid.backend=builtin"}, "not implemented yet"},
-      {"a backend this build lacks", {"fluid.backend=replay"}, "not implemented yet"},
+      {"builtin backend without its table", {"fluid.backend=builtin"}, "fluid.builtin"},
+      {"replay is not a run backend", {"fluid.backend=replay"}, "bedsim replay FILE --side dem"},
   };
   for (const BadInput& b : cases) {
     const fs::path out = tmp.path() / "out";
@@ -174,6 +174,27 @@ TEST(BedsimRun, BadInputIsRefusedWithoutWritingAnything) {
   const ProcessResult missing = run_process({bin("bedsim"), "run", tmp.str("nope.toml")}, 60);
   EXPECT_EQ(missing.exit_code, 2) << missing.output;
   EXPECT_NE(missing.output.find("nope.toml"), std::string::npos) << missing.output;
+}
+
+// Scenario: run.step_timeout bounds a peer's silence, not its work. The demo's bed is made to
+// settle for several seconds of wall time (a stricter settle.max_speed and a longer hold) with
+// run.step_timeout = 3 s; bedsim-dem reports its settling every 2 s, and each report must
+// start the wait afresh: the run completes. The test counts the reports bedsim relayed, so it
+// knows the settling outlasted the time-out (at least 3 reports: 6 s).
+TEST(BedsimRun, ProgressReportsKeepALongSettlingAlivePastTheStepTimeout) {
+  TempDir tmp;
+  const ProcessResult r = run_process(
+      {bin("bedsim"), "run", source("cases/demo/demo.toml"), "--fluid", "none", "--end-time", "0.001",
+       "--out", tmp.str("run"), "--set", "run.step_timeout=3", "--set", "settle.max_speed=0.005",
+       "--set", "settle.hold_time=0.1", "--set", "run.snapshot_interval=0"},
+      300);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::size_t reports = 0;
+  for (std::size_t at = r.output.find("settling: t ="); at != std::string::npos;
+       at = r.output.find("settling: t =", at + 1)) {
+    ++reports;
+  }
+  EXPECT_GE(reports, 3u) << "the settling was too short to test the time-out:\n" << r.output;
 }
 
 // Scenario: a run directory that holds an earlier run is never overwritten without --force.

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "bedsim/proto/coupling.pb.h"
+#include "bedsim/wire/error.hpp"
 
 namespace bedsim::wire {
 
@@ -28,6 +29,11 @@ void check_array_lengths(const pb::Envelope& envelope, std::uint64_t cell_count)
 /// Throws WireError(VersionMismatch / SchemaMismatch / CaseMismatch) if a Hello does not
 /// match ours; the message names both values and which side is which.
 void check_hello(const pb::Hello& theirs, const std::string& our_case_hash);
+
+/// The Error code a peer sends for a wire failure of this kind (a version, schema or case
+/// mismatch by name; a malformed, wrongly sized or out-of-order message: CODE_BAD_MESSAGE;
+/// I/O: CODE_IO; anything else: CODE_INTERNAL).
+pb::Error::Code error_code(ErrorKind kind);
 
 /// Fills a Hello for this build.
 void fill_hello(pb::Hello& hello, pb::Role role, const std::string& program,
