@@ -235,7 +235,7 @@ class Replayer {
   void start();
   void play();
   void input(const wire::rec::Record& r, pb::Envelope& env);
-  void expect(const wire::rec::Record& r, const pb::Envelope& recorded);
+  void expect(const pb::Envelope& recorded);
   /// The live side's next message other than Progress.
   const pb::Envelope& await_live(const std::string& expecting);
   std::string moved(const std::string& path, bool directory) const;
@@ -403,8 +403,7 @@ const pb::Envelope& Replayer::await_live(const std::string& expecting) {
   }
 }
 
-void Replayer::expect(const wire::rec::Record& r, const pb::Envelope& recorded) {
-  (void)r;
+void Replayer::expect(const pb::Envelope& recorded) {
   if (recorded.payload_case() == pb::Envelope::kProgress) return;  // timing, not results
   std::string what = wire::payload_name(recorded);
   if (recorded.payload_case() == pb::Envelope::kAck) what = "Ack of " + last_control_;
@@ -487,7 +486,7 @@ void Replayer::play() {
       throw ReplayStop(2, fmt::format("{}: record {} holds no valid envelope", o_.file, r.index()));
     }
     if (r.sender() == live_) {
-      expect(r, env);
+      expect(env);
     } else if (r.receiver() == live_) {
       input(r, env);
     } else if (live_ == pb::ROLE_FLUID && r.sender() == pb::ROLE_DEM && env.has_ack() && !mesh_acked_) {

@@ -4,6 +4,8 @@
 
 #include <fmt/format.h>
 
+#include "common/box_grid.hpp"
+
 namespace bedsim::fluid {
 
 const std::vector<config::KeySpec>& builtin_keys() {
@@ -36,23 +38,10 @@ BuiltinSettings read_builtin(const toml::table& root, const std::string& file) {
   fluid.text("backend", "none");
   const config::Reader r = fluid.table("builtin", true);
   BuiltinSettings s;
-  s.lo = r.vector3("lo");
-  s.hi = r.vector3("hi");
-  for (int d = 0; d < 3; ++d) {
-    if (!(s.hi[d] > s.lo[d])) {
-      r.fail("hi", fmt::format("must exceed lo in every component (component {}: hi {} m, lo {} m)",
-                               "xyz"[d], s.hi[d], s.lo[d]));
-    }
-  }
-  const auto cells = r.vector3("cells");
-  for (int d = 0; d < 3; ++d) {
-    if (cells[d] < 1.0 || cells[d] != std::floor(cells[d]) || cells[d] > 100000.0) {
-      r.fail("cells",
-             fmt::format("expected three whole numbers from 1 to 100000, found {}", cells[d]));
-    }
-    s.cells[d] = static_cast<int>(cells[d]);
-  }
-  if (s.cell_count() > 50000000u) r.fail("cells", "more than 5e7 cells: choose a coarser grid");
+  const BoxGrid grid = read_box_grid(r);
+  s.lo = grid.lo;
+  s.hi = grid.hi;
+  s.cells = grid.cells;
   s.inlet_velocity = r.positive("inlet_velocity", r.number("inlet_velocity"));
   s.inlet_temperature = r.positive("inlet_temperature", r.number("inlet_temperature"));
   s.initial_temperature =

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 
+#include "common/box_grid.hpp"
 #include "common/gas_properties.hpp"
 
 namespace bedsim::fluid {
@@ -72,18 +73,10 @@ PrescribedGas read_prescribed(const toml::table& root, const std::string& file) 
   fluid.text("backend", "none");
   const config::Reader r = fluid.table("prescribed", true);
   PrescribedGas g;
-  g.lo = r.vector3("lo");
-  g.hi = r.vector3("hi");
-  for (int d = 0; d < 3; ++d) {
-    if (!(g.hi[d] > g.lo[d])) r.fail("hi", "must exceed lo in every component");
-  }
-  const auto cells = r.vector3("cells", {1.0, 1.0, 1.0});
-  for (int d = 0; d < 3; ++d) {
-    if (cells[d] < 1.0 || cells[d] != static_cast<double>(static_cast<int>(cells[d])) || cells[d] > 100000.0) {
-      r.fail("cells", "expected three whole numbers from 1 to 100000");
-    }
-    g.cells[d] = static_cast<int>(cells[d]);
-  }
+  const BoxGrid grid = read_box_grid(r, std::array<double, 3>{1.0, 1.0, 1.0});
+  g.lo = grid.lo;
+  g.hi = grid.hi;
+  g.cells = grid.cells;
   g.velocity = r.vector3("velocity", {0.0, 0.0, 0.0});
   g.temperature = r.positive("temperature", r.number("temperature"));
   g.pressure = r.positive("pressure", r.number("pressure", 101325.0));
