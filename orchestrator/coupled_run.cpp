@@ -234,6 +234,8 @@ class CoupledRun {
   const pb::Envelope& await(pb::Role from, pb::Envelope::PayloadCase expected,
                             std::string* bytes = nullptr);
   void check_children();
+  /// Receives what reaches the hub within half a second into pending_; true if anything did.
+  bool take_late_frames();
   void send(pb::Role to, pb::Envelope& env);
   void forward(pb::Role to, const std::string& bytes, pb::Role from);
   /// Appends a message to the recording; closes it, with a message, once it would pass
@@ -268,6 +270,7 @@ class CoupledRun {
   double dem_seconds_ = 0.0, fluid_seconds_ = 0.0;
   std::uint64_t timed_steps_ = 0;
   bool fluid_process_ = false;
+  bool dem_late_taken_ = false, fluid_late_taken_ = false;  // check_children()'s grace, used
   fs::path sock_dir_;
   std::string phase_ = "starting the peers";  // what bedsim is doing, for messages
 };
@@ -278,10 +281,34 @@ ChildProcess* CoupledRun::child_for(pb::Role r) {
   return nullptr;
 }
 
+bool CoupledRun::take_late_frames() {
+  bool got = false;
+  const auto deadline = Clock::now() + std::chrono::milliseconds(500);
+  while (Clock::now() < deadline) {
+    try {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+      pending_.push_back(hub_->receive(std::max(std::chrono::milliseconds(1), left)));
+      got = true;
+    } catch (const wire::WireError& e) {
+      if (e.kind() == wire::ErrorKind::Timeout) break;
+      if (e.kind() != wire::ErrorKind::PeerGone) throw;
+    }
+  }
+  return got;
+}
+
 void CoupledRun::check_children() {
   for (std::optional<ChildProcess>* c : {&dem_, &fluid_}) {
     if (!*c) continue;
     if (const auto st = (*c)->poll()) {
+      // A peer that answers and exits at once (its Ack of STOP) can be reaped before the hub's
+      // I/O thread has queued that answer (the peer's linger put it into the socket, no more):
+      // once per peer, what arrives in the next half second goes first, and await() takes it.
+      bool& grace = c == &dem_ ? dem_late_taken_ : fluid_late_taken_;
+      if (!grace) {
+        grace = true;
+        if (take_late_frames()) return;
+      }
       throw RunFailure(3, fmt::format("{} (pid {}) {} while bedsim was {}; its last log lines "
                                       "({}):\n{}",
                                       (*c)->name(), (*c)->pid(), st->describe(), phase_,
@@ -349,10 +376,11 @@ const pb::Envelope& CoupledRun::await(pb::Role from, pb::Envelope::PayloadCase e
         // report at the next quiet moment): keep waiting for this one.
         if (hub_->connected(from)) continue;
         // Prefer the exit status (it says how the process died) when it is already known.
-        for (int i = 0; i < 20; ++i) {
+        for (int i = 0; i < 20 && pending_.empty(); ++i) {
           check_children();
           ::usleep(50000);
         }
+        if (!pending_.empty()) continue;
         throw RunFailure(3, std::string("a peer disconnected: ") + e.what());
       }
       throw;
@@ -662,6 +690,14 @@ void CoupledRun::write_run_json(const std::string& status, const std::string& me
                    sitting > 0 ? static_cast<double>(steps_this_sitting_) / sitting : 0.0,
                    timed_steps_, dem_seconds_ * per_step, fluid_seconds_ * per_step,
                    timed > 0.0 ? fluid_seconds_ / timed : 0.0);
+  if (last_dem_.count("frozen")) {
+    // The frozen-bed reduction (docs/heat.md): whether the bed is frozen at the last output,
+    // the simulated time it spent frozen, its thaws and the gas's lift on it then.
+    j += fmt::format("  \"frozen_bed\": {{\"frozen\": {}, \"frozen_seconds\": {:.10g}, \"thaws\": {}, "
+                     "\"lift_ratio\": {:.6g}}},\n",
+                     last_dem_.at("frozen") > 0.5 ? "true" : "false", last_dem_["frozen_seconds"],
+                     static_cast<long long>(last_dem_["thaws"]), last_dem_["lift_ratio"]);
+  }
   j += fmt::format("  \"models_dem\": {},\n  \"models_fluid\": {},\n", json_string(p_.dem_report),
                    json_string(p_.fluid_report));
   j += fmt::format("  \"resolved_case\": {}\n}}\n", json_string(p_.text));

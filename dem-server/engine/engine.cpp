@@ -72,6 +72,7 @@ Engine::Engine(std::vector<Material> materials, std::vector<ParticleType> types,
 std::size_t Engine::add_particle(std::uint16_t type, const Vec3& x, const Quat& q, const Vec3& v,
                                  const Vec3& omega, double temperature) {
   if (type >= types_.size()) throw std::out_of_range("Engine::add_particle: unknown type");
+  if (frozen_) throw std::logic_error("Engine::add_particle: the bed is frozen (thaw() first)");
   const std::size_t i = p_.size();
   p_.visit([&](auto& a) { a.resize(i + 1); });
   const ParticleType& t = types_[type];
@@ -94,6 +95,7 @@ std::size_t Engine::add_particle(std::uint16_t type, const Vec3& x, const Quat& 
   fluid_.resize(i + 1);
   exchange_.reset(i + 1);
   wall_state_.resize((i + 1) * walls_.size());
+  wall_conductance_.resize((i + 1) * walls_.size(), 0.0);
   forces_ready_ = false;
   return i;
 }
@@ -108,6 +110,7 @@ constexpr double kGapShare = 0.999;
 }  // namespace
 
 void Engine::step() {
+  if (frozen_) throw std::logic_error("Engine::step: the bed is frozen (frozen_step() or thaw())");
   const double dt = settings_.dt;
   const double hdt = 0.5 * dt;
   const std::size_t n = size();
@@ -289,14 +292,15 @@ void Engine::pair_pass() {
         pr.normal_force = f_n;
         pr.overlap = cp.overlap;
         pr.heat = 0.0;
+        pr.conductance = 0.0;
         if (conduct) {
           const Material& mi = materials_[ti.material];
           const Material& mj = materials_[tj.material];
           const double R_c =
               contact_radius(heat.contact_radius, ti.equivalent_radius, tj.equivalent_radius,
                              mi.compliance() + mj.compliance(), f_n, cp.overlap);
-          pr.heat = conduction_factor(mi.conductivity, mj.conductivity) * R_c *
-                    (p_.temperature[j] - p_.temperature[i]);
+          pr.conductance = conduction_factor(mi.conductivity, mj.conductivity) * R_c;
+          pr.heat = pr.conductance * (p_.temperature[j] - p_.temperature[i]);
         }
         ps.touching = 1;
         pair_touching_[p] = 1;
@@ -395,6 +399,8 @@ void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double
       }
     }
   }
+  double& conductance = wall_conductance_[i * walls_.size() + w];
+  conductance = 0.0;
   if (!touching) {
     ws.touching = 0;
     ws.xi.setZero();
@@ -414,8 +420,8 @@ void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double
     const Material& mw = materials_[wall.material];
     const double R_c = contact_radius(heat.contact_radius, t.equivalent_radius, 0.0,
                                       mp.compliance() + mw.compliance(), f_n, cp.overlap);
-    q_wall += conduction_factor(mp.conductivity, mw.conductivity) * R_c *
-              (wall.temperature - p_.temperature[i]);
+    conductance = conduction_factor(mp.conductivity, mw.conductivity) * R_c;
+    q_wall += conductance * (wall.temperature - p_.temperature[i]);
   }
 }
 
@@ -569,6 +575,10 @@ void Engine::save_state(State& s) const {
   s.wall_state = wall_state_;
   s.fluid = fluid_;
   s.exchange = exchange_;
+  s.frozen = frozen_;
+  s.pair_touching = frozen_ ? pair_touching_ : std::vector<std::uint8_t>();
+  s.frozen_pair_conductance = frozen_pair_conductance_;
+  s.frozen_wall_conductance = frozen_wall_conductance_;
 }
 
 void Engine::load_state(const State& s) {
@@ -597,8 +607,157 @@ void Engine::load_state(const State& s) {
   pair_result_.assign(list_.pair_count(), PairResult{});
   pair_touching_.assign(list_.pair_count(), 0);
   wall_state_ = s.wall_state;
+  wall_conductance_.assign(wall_state_.size(), 0.0);
   fluid_ = s.fluid;
   exchange_ = s.exchange;
+  frozen_ = s.frozen;
+  frozen_pair_conductance_ = s.frozen_pair_conductance;
+  frozen_wall_conductance_ = s.frozen_wall_conductance;
+  thermal_rate_max_ = 0.0;
+  if (frozen_) {
+    if (s.pair_touching.size() != list_.pair_count() ||
+        frozen_pair_conductance_.size() != list_.pair_count() ||
+        frozen_wall_conductance_.size() != wall_state_.size()) {
+      throw std::invalid_argument("Engine::load_state: the frozen network does not match the "
+                                  "pair list");
+    }
+    pair_touching_ = s.pair_touching;
+    frozen_rates();  // the heat rates of the stored temperatures: what frozen_step() starts from
+  }
+}
+
+void Engine::freeze() {
+  if (frozen_) return;
+  for (std::size_t i = 0; i < size(); ++i) {
+    p_.v[i].setZero();
+    p_.L[i].setZero();
+    p_.omega[i].setZero();
+  }
+  // At rest a contact's force is its spring's alone (no damping): the network's conductances
+  // are those of the bed's weight on it.
+  compute_forces(false);
+  frozen_pair_conductance_.assign(list_.pair_count(), 0.0);
+  for (std::size_t p = 0; p < list_.pair_count(); ++p) {
+    if (pair_touching_[p]) frozen_pair_conductance_[p] = pair_result_[p].conductance;
+  }
+  frozen_wall_conductance_ = wall_conductance_;
+  frozen_ = true;
+  frozen_rates();
+}
+
+void Engine::thaw() {
+  if (!frozen_) return;
+  frozen_ = false;
+  frozen_pair_conductance_.clear();
+  frozen_wall_conductance_.clear();
+  forces_ready_ = false;  // the next step evaluates the contacts afresh
+}
+
+void Engine::frozen_rates() {
+  const std::size_t n = size();
+  const std::size_t n_walls = walls_.size();
+  const bool parallel = n >= kParallelParticles;
+  const auto& second = list_.second();
+  const auto& rev = list_.reverse_pairs();
+  const bool heat = settings_.heat.enabled;
+#pragma omp parallel for schedule(static) if (parallel)
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::uint32_t p = list_.begin(i); p < list_.end(i); ++p) {
+      if (!pair_touching_[p]) continue;
+      pair_result_[p].heat =
+          heat ? frozen_pair_conductance_[p] * (p_.temperature[second[p]] - p_.temperature[i]) : 0.0;
+    }
+  }
+  double rate_max = 0.0;
+#pragma omp parallel for schedule(static) reduction(max : rate_max) if (parallel)
+  for (std::size_t i = 0; i < n; ++i) {
+    const ParticleType& t = types_[p_.type[i]];
+    double q_pp = 0.0, q_wall = 0.0, q_conv = 0.0, g_sum = 0.0;
+    for (std::uint32_t p = list_.begin(i); p < list_.end(i); ++p) {
+      if (!pair_touching_[p]) continue;
+      q_pp += pair_result_[p].heat;
+      g_sum += frozen_pair_conductance_[p];
+    }
+    for (std::uint32_t k = list_.rbegin(i); k < list_.rend(i); ++k) {
+      const std::uint32_t p = rev[k];
+      if (!pair_touching_[p]) continue;
+      q_pp -= pair_result_[p].heat;
+      g_sum += frozen_pair_conductance_[p];
+    }
+    for (std::size_t w = 0; w < n_walls; ++w) {
+      const double G = frozen_wall_conductance_[i * n_walls + w];
+      if (G == 0.0) continue;
+      q_wall += G * (walls_[w].temperature - p_.temperature[i]);
+      g_sum += G;
+    }
+    Vec3 F = Vec3::Zero();  // the particle does not move: its forces are not needed
+    if (fluid_.active) fluid_forcing(i, F, q_conv);
+    if (!heat) q_pp = q_wall = q_conv = 0.0;
+    p_.F[i].setZero();
+    p_.T[i].setZero();
+    p_.q_pp[i] = q_pp;
+    p_.q_wall[i] = q_wall;
+    p_.q_conv[i] = q_conv;
+    p_.q_total[i] = q_pp + q_wall + q_conv;
+    const double mc = t.mass * materials_[t.material].heat_capacity;
+    rate_max = std::max(rate_max, (g_sum + (fluid_.active ? p_.hA[i] : 0.0)) / mc);
+  }
+  thermal_rate_max_ = rate_max;
+  // The network's counts (what a full step would report; a resumed engine has no others).
+  std::uint64_t contacts = 0, wall_contacts = 0;
+  for (std::uint8_t t : pair_touching_) contacts += t;
+  for (const WallState& ws : wall_state_) wall_contacts += ws.touching;
+  counters_.contacts = contacts;
+  counters_.wall_contacts = wall_contacts;
+}
+
+void Engine::frozen_step(std::uint64_t dem_steps) {
+  if (!frozen_) throw std::logic_error("Engine::frozen_step: the bed is not frozen (freeze() first)");
+  const double dt = static_cast<double>(dem_steps) * settings_.dt;
+  const std::size_t n = size();
+  const double t0 = omp_get_wtime();
+  frozen_rates();
+  const bool exchange = fluid_.active;
+  const bool heat = settings_.heat.enabled;
+#pragma omp parallel for schedule(static) if (n >= kParallelParticles)
+  for (std::size_t i = 0; i < n; ++i) {
+    const ParticleType& t = types_[p_.type[i]];
+    if (exchange) {
+      exchange_.beta[i] += dt * p_.beta[i];
+      exchange_.beta_v[i] += dt * p_.beta_v[i];
+      exchange_.buoyancy[i] += dt * p_.buoyancy[i];
+    }
+    if (heat) {
+      const double mc = t.mass * materials_[t.material].heat_capacity;
+      if (exchange) {
+        exchange_.hA[i] += dt * p_.hA[i];
+        exchange_.hA_Tp[i] += dt * p_.hA[i] * p_.temperature[i];
+      }
+      p_.e_wall[i] += dt * p_.q_wall[i];
+      p_.e_conv[i] += dt * p_.q_conv[i];
+      p_.e_pp[i] += dt * p_.q_pp[i];
+      p_.temperature[i] += dt * p_.q_total[i] / mc;
+    }
+  }
+  if (exchange) exchange_.elapsed += dt;
+  clock_steps_ += dem_steps;
+  ++steps_;
+  counters_.seconds_integration += omp_get_wtime() - t0;
+}
+
+double Engine::fluid_lift_ratio() const {
+  const double g = settings_.gravity.norm();
+  if (!(g > 0.0) || size() == 0) return 0.0;
+  const Vec3 up = -settings_.gravity / g;
+  double lift = 0.0, weight = 0.0;
+  for (std::size_t i = 0; i < size(); ++i) {
+    const ParticleType& t = types_[p_.type[i]];
+    weight += t.mass * g;
+    if (fluid_.active) {
+      lift += (p_.beta[i] * fluid_.velocity[i] - p_.beta_v[i] + p_.buoyancy[i]).dot(up);
+    }
+  }
+  return lift / weight;
 }
 
 }  // namespace bedsim::dem

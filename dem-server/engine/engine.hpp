@@ -10,6 +10,10 @@
 //      the pair slots of the particle in a fixed order (own pairs by partner, then reverse
 //      pairs by partner) - so results are bit-identical for any thread count
 //   5. second half kick and the temperature update (explicit Euler on Eq. 4)
+//
+// A frozen bed (freeze(), docs/heat.md "Frozen bed") keeps its particles where they are and
+// its contact network as it was at the freeze: frozen_step() only integrates Eq. 4 on that
+// network (conductances of the freeze) with the gas, over steps set by the thermal time scale.
 #pragma once
 
 #include <cstdint>
@@ -119,8 +123,28 @@ class Engine {
   std::size_t add_particle(std::uint16_t type, const Vec3& x, const Quat& q, const Vec3& v,
                            const Vec3& omega, double temperature);
 
-  /// Advances one DEM step of settings().dt.
+  /// Advances one DEM step of settings().dt. Not while frozen (thaw() first).
   void step();
+
+  /// Freezes the bed: velocities set to zero, the contacts evaluated once at rest, and each
+  /// touching pair's and particle-wall contact's conductance kept (W/K). Heat rates of the
+  /// frozen network are ready afterwards (thermal_rate_max()).
+  void freeze();
+  /// Back to full DEM steps from the frozen positions, at rest.
+  void thaw();
+  bool frozen() const { return frozen_; }
+  /// One explicit Euler step of Eq. 4 on the frozen network over `dem_steps` DEM time steps
+  /// (the clock advances by dem_steps dt): conduction through the kept conductances, the
+  /// isothermal walls and the gas (drag coefficients and h A as in a full step, at rest).
+  void frozen_step(std::uint64_t dem_steps);
+  /// max_i (sum of the conductances of i + h_i A_i) / (m_i c_i) of the last frozen
+  /// evaluation, 1/s. An explicit step no longer than its inverse keeps every new temperature
+  /// a convex combination of the old ones and the wall and gas temperatures (no overshoot, so
+  /// stable); a step well beyond it oscillates and grows.
+  double thermal_rate_max() const { return thermal_rate_max_; }
+  /// The gas's force on the particles along -gravity over the bed's weight (drag and
+  /// buoyancy of the last evaluation): about 1 where the gas would lift the bed.
+  double fluid_lift_ratio() const;
   /// Sets the simulated time to zero (after a settling phase: the run's clock starts when the
   /// gas is switched on). The step counter keeps counting.
   void reset_clock() { clock_steps_ = 0; }
@@ -191,6 +215,7 @@ class Engine {
     double heat = 0.0;           // into the first particle, W
     double normal_force = 0.0;   // N
     double overlap = 0.0;        // m
+    double conductance = 0.0;    // W/K (Eq. 19 without the temperature difference)
   };
 
   void compute_forces(bool rebuild);
@@ -199,6 +224,8 @@ class Engine {
   void rebuild_list();
   void wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double& Q_wall);
   void fluid_forcing(std::size_t i, Vec3& F, double& Q_conv);
+  /// Heat rates of the frozen network at the current temperatures (sets q_*, hA, beta).
+  void frozen_rates();
 
   std::vector<Material> materials_;
   std::vector<ParticleType> types_;
@@ -219,6 +246,13 @@ class Engine {
   /// packed so that the particle pass reads one byte per pair, not a whole state).
   std::vector<std::uint8_t> pair_touching_;
   std::vector<WallState> wall_state_;  // size() x walls_.size()
+  std::vector<double> wall_conductance_;  // W/K of the last evaluation, size() x walls_.size()
+
+  // Frozen bed.
+  bool frozen_ = false;
+  std::vector<double> frozen_pair_conductance_;  // W/K per listed pair, 0 if not touching
+  std::vector<double> frozen_wall_conductance_;  // W/K per particle-wall
+  double thermal_rate_max_ = 0.0;                // 1/s
 
   FluidForcing fluid_;
   ExchangeIntegrals exchange_;
@@ -246,6 +280,10 @@ struct Engine::State {
   std::vector<WallState> wall_state;
   FluidForcing fluid;
   ExchangeIntegrals exchange;
+  // Frozen bed (empty arrays when not frozen).
+  bool frozen = false;
+  std::vector<std::uint8_t> pair_touching;
+  std::vector<double> frozen_pair_conductance, frozen_wall_conductance;
 };
 
 }  // namespace bedsim::dem

@@ -65,6 +65,20 @@ const std::vector<KeySpec>& dem_keys() {
       {"dem.particle_particle.k_t", "number", "N/m", "required", "Tangential spring stiffness"},
       {"dem.particle_particle.restitution", "number", "-", "required", "Coefficient of restitution e, in (0, 1]"},
       {"dem.particle_particle.friction", "number", "-", "required", "Coulomb friction coefficient"},
+      {"dem.frozen_bed", "table", "-", "mode \"off\"",
+       "Freeze a bed at rest: heat only on its contact network (docs/heat.md, Frozen bed)"},
+      {"dem.frozen_bed.mode", "string", "-", "\"off\"",
+       "\"off\", \"auto\" (freeze when at rest and the gas lifts less than max_lift of the "
+       "weight; thaw above thaw_lift) or \"on\" (freeze at `after`, never thaw)"},
+      {"dem.frozen_bed.after", "number", "s", "0.05", "Coupled time of full DEM before the bed may freeze"},
+      {"dem.frozen_bed.max_speed", "number", "m/s", "settle.max_speed", "Freeze only when every particle is slower"},
+      {"dem.frozen_bed.max_lift", "number", "-", "0.9",
+       "auto: freeze only when the gas force along -g is below this share of the bed's weight"},
+      {"dem.frozen_bed.thaw_lift", "number", "-", "1.0", "auto: thaw when the gas lifts this share of the weight"},
+      {"dem.frozen_bed.dt_cfd", "number", "s", "coupling.dt_cfd",
+       "Coupling interval once frozen (a whole number of DEM steps)"},
+      {"dem.frozen_bed.safety", "number", "-", "0.5",
+       "Heat step as a share of the explicit limit 1 / max((sum G + h A) / (m c))"},
       {"dem.particle_wall", "table", "-", "the particle_particle values", "Particle-wall contact law"},
       {"dem.particle_wall.k_n", "number", "N/m", "particle_particle.k_n", "Normal spring stiffness"},
       {"dem.particle_wall.k_t", "number", "N/m", "particle_particle.k_t", "Tangential spring stiffness"},
@@ -311,6 +325,32 @@ DemCase read_dem_case(const toml::table& root, const std::string& file,
   c.settle.max_speed = settle.positive("max_speed", settle.number("max_speed", 0.01));
   c.settle.hold_time = settle.non_negative("hold_time", settle.number("hold_time", 0.02));
   c.settle.max_time = settle.positive("max_time", settle.number("max_time", 5.0));
+
+  // Frozen bed.
+  const Reader fb = top.table("dem").table("frozen_bed");
+  const std::string mode = fb.choice("mode", "off", {"off", "auto", "on"});
+  FrozenBedSpec& f = c.frozen_bed;
+  f.mode = mode == "off" ? FrozenBedSpec::Mode::Off
+           : mode == "auto" ? FrozenBedSpec::Mode::Auto
+                            : FrozenBedSpec::Mode::On;
+  f.after = fb.non_negative("after", fb.number("after", 0.05));
+  f.max_speed = fb.positive("max_speed", fb.number("max_speed", c.settle.max_speed));
+  f.max_lift = fb.positive("max_lift", fb.number("max_lift", 0.9));
+  f.thaw_lift = fb.positive("thaw_lift", fb.number("thaw_lift", 1.0));
+  if (f.thaw_lift < f.max_lift) {
+    fb.fail("thaw_lift", fmt::format("must not be below max_lift = {} (a bed would thaw as it "
+                                     "freezes)", f.max_lift));
+  }
+  f.dt_cfd = fb.positive("dt_cfd", fb.number("dt_cfd", c.coupling.dt_cfd));
+  const double frozen_ratio = f.dt_cfd / s.dt;
+  if (std::abs(frozen_ratio - std::round(frozen_ratio)) > 1e-9 * frozen_ratio || frozen_ratio < 0.5) {
+    fb.fail("dt_cfd", fmt::format("must be a whole multiple of dem.dt = {} s; dt_cfd / dt = {}",
+                                  s.dt, frozen_ratio));
+  }
+  f.safety = fb.positive("safety", fb.number("safety", 0.5));
+  if (f.safety > 1.0) {
+    fb.fail("safety", fmt::format("must be at most 1 (1 is the explicit step's limit), not {}", f.safety));
+  }
 
   for (const std::string& section : dem_sections()) {
     const toml::node* n = root.get(section);

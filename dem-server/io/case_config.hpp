@@ -36,6 +36,20 @@ struct SettleSpec {
   double max_time = 5.0;    // s: give up (an error) if not settled by then
 };
 
+/// The frozen bed (docs/heat.md "Frozen bed"): once the coupled run has gone on for `after`
+/// with every particle slower than max_speed and the gas lifting less than max_lift of the
+/// bed's weight, the contact network freezes and only heat is integrated on it, in coupling
+/// steps of dt_cfd; the bed thaws (full DEM again) when the lift passes thaw_lift.
+struct FrozenBedSpec {
+  enum class Mode : std::uint8_t { Off, Auto, On } mode = Mode::Off;
+  double after = 0.05;      // s of coupled run before the bed may freeze
+  double max_speed = 0.01;  // m/s
+  double max_lift = 0.9;    // - (gas force along -g over the bed's weight)
+  double thaw_lift = 1.0;   // -
+  double dt_cfd = 0.0;      // s, the coupling interval once frozen (whole DEM steps)
+  double safety = 0.5;      // the heat step's share of 1 / thermal_rate_max
+};
+
 /// Particle-side coupling settings.
 struct CouplingSpec {
   double dt_cfd = 0.0;  // s, the coupling interval (a whole number of DEM steps)
@@ -54,6 +68,7 @@ struct DemCase {
   std::vector<InsertionSpec> insertions;
   SettleSpec settle;
   CouplingSpec coupling;
+  FrozenBedSpec frozen_bed;
   std::vector<std::string> warnings;  // e.g. Biot numbers near the lumped limit
 };
 

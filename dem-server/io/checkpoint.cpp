@@ -118,6 +118,10 @@ void fields(Stream& s, State& st) {
   auto& e = st.exchange;
   s.pod(e.elapsed); s.vec(e.beta); s.vec(e.beta_v); s.vec(e.buoyancy); s.vec(e.hA);
   s.vec(e.hA_Tp);
+  s.pod(st.frozen);
+  s.vec(st.pair_touching);
+  s.vec(st.frozen_pair_conductance);
+  s.vec(st.frozen_wall_conductance);
 }
 
 // The sizes of the raw records (pair and wall contact states) a checkpoint stores byte for

@@ -84,6 +84,23 @@ int check_command(const std::string& case_file, bool json) {
     models = fmt::format("contact radius: {}; particle types: {}; walls: {}",
                          radius[static_cast<int>(c.settings.heat.contact_radius)], c.types.size(),
                          c.walls.size());
+    const FrozenBedSpec& f = c.frozen_bed;
+    if (f.mode == FrozenBedSpec::Mode::Off) {
+      models += "; frozen bed: off (full DEM throughout; dem.frozen_bed.mode = \"auto\" freezes "
+                "a bed at rest)";
+    } else {
+      models += fmt::format(
+          "; frozen bed: {} (after {} s of coupled run, once every particle is slower than {} "
+          "m/s{}: heat only on the contact network, coupling step {} s{})",
+          f.mode == FrozenBedSpec::Mode::Auto ? "auto" : "on", f.after, f.max_speed,
+          f.mode == FrozenBedSpec::Mode::Auto
+              ? fmt::format(" and the gas lifts less than {} of the bed's weight", f.max_lift)
+              : std::string(),
+          f.dt_cfd,
+          f.mode == FrozenBedSpec::Mode::Auto
+              ? fmt::format("; thaws above a lift of {}", f.thaw_lift)
+              : std::string("; never thaws"));
+    }
   } catch (const config::CaseError& e) {
     errors.emplace_back(e.what());
   } catch (const std::exception& e) {

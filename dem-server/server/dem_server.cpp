@@ -78,6 +78,9 @@ class DemServer {
   void send_progress(const std::string& phase, double fraction, const std::string& message,
                      const std::map<std::string, double>& values);
   void watch_numerics() const;
+  /// After a coupling step: freezes a bed at rest that the gas does not lift, or thaws one
+  /// the gas lifts (case_.frozen_bed).
+  void frozen_bed_control();
   void check_biot(std::map<std::string, double>& values);
   std::vector<char> biot_warned_;  // per material
   pb::Envelope& envelope() {
@@ -96,6 +99,10 @@ class DemServer {
   std::uint64_t step_ = 0;      // index of the last ParticleToFluid sent
   double thermal_start_ = 0.0;  // particles' thermal energy when the clock started, J
   int substeps_ = 1;
+  std::uint64_t frozen_dem_steps_ = 1;  // DEM steps per coupling step once frozen
+  double frozen_since_ = -1.0;          // s when the bed last froze (-1: not frozen)
+  double frozen_seconds_ = 0.0;         // simulated time spent frozen, s
+  std::uint64_t thaws_ = 0;
   std::unique_ptr<SnapshotWriter> snapshots_;
 };
 
@@ -183,6 +190,8 @@ void DemServer::read_case() {
   engine_->fluid().drag_area = case_.coupling.drag_area;
   engine_->fluid().nusselt = case_.coupling.nusselt;
   substeps_ = static_cast<int>(std::lround(case_.coupling.dt_cfd / case_.settings.dt));
+  frozen_dem_steps_ =
+      static_cast<std::uint64_t>(std::llround(case_.frozen_bed.dt_cfd / case_.settings.dt));
   snapshots_ = std::make_unique<SnapshotWriter>(opt_.output_dir);
 }
 
@@ -319,6 +328,11 @@ void DemServer::resume() {
   engine_->load_state(state);
   step_ = static_cast<std::uint64_t>(extras.at("coupling_step"));
   thermal_start_ = extras.at("thermal_energy_start");
+  if (extras.count("frozen_since")) {
+    frozen_since_ = extras.at("frozen_since");
+    frozen_seconds_ = extras.at("frozen_seconds");
+    thaws_ = static_cast<std::uint64_t>(extras.at("thaws"));
+  }
   if (coupler_) {
     // The weights of a DEM waiting for FluidToParticle(step_) are those of its current
     // positions, and the voidage it sent is theirs.
@@ -342,13 +356,59 @@ void DemServer::advance(const pb::FluidToParticle& gas) {
     e.fluid().active = true;
   }
   e.exchange().reset(e.size());
-  for (int s = 0; s < substeps_; ++s) e.step();
+  if (e.frozen()) {
+    // Heat steps of at most safety / thermal_rate_max (the explicit limit, engine.hpp), in
+    // whole DEM steps; the rate is that of the last evaluation (h A follows the gas slowly).
+    const double dt = case_.settings.dt;
+    const double rate = e.thermal_rate_max();
+    const double limit = rate > 0.0 ? case_.frozen_bed.safety / rate : 1e300;
+    const std::uint64_t m = frozen_dem_steps_;
+    const std::uint64_t n = std::min<std::uint64_t>(
+        m, std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::ceil(static_cast<double>(m) * dt / limit))));
+    for (std::uint64_t k = 0; k < n; ++k) e.frozen_step((k + 1) * m / n - k * m / n);
+    frozen_seconds_ += static_cast<double>(m) * dt;
+  } else {
+    for (int s = 0; s < substeps_; ++s) e.step();
+  }
   watch_numerics();
   ++step_;
   if (coupler_) {
-    coupler_->deposit_exchange(e, fields_);
-    coupler_->map(e);
+    coupler_->deposit_exchange(e, fields_);  // (resets the voidage too)
+    if (!e.frozen()) coupler_->map(e);       // a frozen bed keeps its mapping
     coupler_->deposit_voidage(e, fields_);
+  }
+  frozen_bed_control();
+}
+
+void DemServer::frozen_bed_control() {
+  const FrozenBedSpec& f = case_.frozen_bed;
+  Engine& e = *engine_;
+  if (f.mode == FrozenBedSpec::Mode::Off) return;
+  const double lift = e.fluid_lift_ratio();
+  if (!e.frozen()) {
+    if (e.time() < f.after - 1e-9 * f.after) return;
+    const double v = e.max_speed();
+    if (v >= f.max_speed) return;
+    if (f.mode == FrozenBedSpec::Mode::Auto && lift >= f.max_lift) return;
+    e.freeze();
+    frozen_since_ = e.time();
+    const std::string msg = fmt::format(
+        "the bed froze at t = {:.6g} s (fastest particle {:.3g} m/s, gas lift {:.3g} of the "
+        "weight): heat only on its {} contacts, coupling step {} s",
+        e.time(), v, lift, e.counters().contacts, f.dt_cfd);
+    spdlog::info("{}", msg);
+    send_progress("frozen", -1.0, msg, {{"time", e.time()}, {"lift_ratio", lift}});
+    return;
+  }
+  if (f.mode == FrozenBedSpec::Mode::Auto && lift > f.thaw_lift) {
+    e.thaw();
+    frozen_since_ = -1.0;
+    ++thaws_;
+    const std::string msg = fmt::format(
+        "the bed thawed at t = {:.6g} s: the gas lifts {:.3g} of its weight (thaw_lift {}); "
+        "full DEM steps again", e.time(), lift, f.thaw_lift);
+    spdlog::warn("{}", msg);
+    send_progress("thawed", -1.0, msg, {{"time", e.time()}, {"lift_ratio", lift}});
   }
 }
 
@@ -392,6 +452,12 @@ void DemServer::output(const pb::Control& c, std::uint64_t of_sequence) {
   std::map<std::string, double> values =
       series_values(*engine_, s.domain_lo, s.domain_hi, pixel, thermal_start_);
   values["dem_step"] = static_cast<double>(engine_->step_count());
+  if (case_.frozen_bed.mode != FrozenBedSpec::Mode::Off) {
+    values["frozen"] = engine_->frozen() ? 1.0 : 0.0;
+    values["frozen_seconds"] = frozen_seconds_;
+    values["lift_ratio"] = engine_->fluid_lift_ratio();
+    values["thaws"] = static_cast<double>(thaws_);
+  }
   check_biot(values);
   if (!c.path().empty()) snapshots_->write(*engine_, c.path(), engine_->time());
   send_ack(of_sequence, "output", &values);
@@ -428,7 +494,10 @@ void DemServer::checkpoint(const pb::Control& c, std::uint64_t of_sequence) {
   Engine::State state;
   engine_->save_state(state);
   const CheckpointExtras extras = {{"coupling_step", static_cast<double>(step_)},
-                                   {"thermal_energy_start", thermal_start_}};
+                                   {"thermal_energy_start", thermal_start_},
+                                   {"frozen_since", frozen_since_},
+                                   {"frozen_seconds", frozen_seconds_},
+                                   {"thaws", static_cast<double>(thaws_)}};
   const std::string path = c.path() + "/dem.state";
   write_checkpoint(path, state, extras, opt_.case_hash);
   send_ack(of_sequence, "checkpoint " + path);

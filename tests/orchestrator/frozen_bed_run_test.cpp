@@ -1,0 +1,88 @@
+// The frozen bed end to end (docs/heat.md "Frozen bed"): bedsim, bedsim-dem and bedsim-fluid
+// as real processes on the README's small case, the bed frozen against the full DEM.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "support/process_runner.hpp"
+
+namespace bedsim::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::vector<std::string> demo_run(const fs::path& out, const std::string& end_time,
+                                  bool frozen) {
+  std::vector<std::string> argv = {bin("bedsim"), "run", source("cases/demo/demo.toml"), "--out",
+                                   out.string(), "--fluid", "builtin", "--end-time", end_time};
+  if (frozen) {
+    for (const char* s : {"dem.frozen_bed.mode=\"auto\"", "dem.frozen_bed.after=0.05",
+                          "dem.frozen_bed.dt_cfd=0.005"}) {
+      argv.push_back("--set");
+      argv.push_back(s);
+    }
+  }
+  return argv;
+}
+
+// Scenario: the demo (150 cylinders settled, 373 K gas at 2 m/s and a 373 K floor) heated for
+// 0.2 s with the built-in gas, once with the full DEM and once with the bed frozen after 0.05 s
+// (it is at rest and the gas lifts about 0.55 of its weight), then in coupling steps of 5 ms
+// instead of 0.1 ms. At 0.2 s the frozen run's mean particle temperature rise agrees with the
+// full DEM's within 0.5 % (measured < 0.1 % at 0.3 s), the convective heat and the gas's
+// cooling from inlet to outlet within 0.2 % (measured 0.01 and 0.02 %), the floor's conduction
+// within 5 % (the full bed's contacts flicker: measured 0.8 %); it took 30 coupling steps
+// after the freeze instead of 1500, and series.csv and run.json report the reduction (frozen
+// 1, 0.15 s frozen, no thaw). A frozen run stopped at 0.1 s and resumed to 0.2 s writes a
+// series.csv byte-identical to the uninterrupted frozen run's (the network is checkpointed).
+TEST(FrozenBedRun, DemoAgreesWithTheFullDemAndResumesBitIdentical) {
+  TempDir tmp;
+  const ProcessResult full = run_process(demo_run(tmp.path() / "full", "0.2", false), 600);
+  ASSERT_EQ(full.exit_code, 0) << full.output;
+  const ProcessResult frozen = run_process(demo_run(tmp.path() / "frozen", "0.2", true), 600);
+  ASSERT_EQ(frozen.exit_code, 0) << frozen.output;
+  EXPECT_NE(frozen.output.find("the bed froze at t = 0.05 s"), std::string::npos) << frozen.output;
+
+  const Csv a = read_csv(tmp.path() / "full" / "series.csv");
+  const Csv b = read_csv(tmp.path() / "frozen" / "series.csv");
+  ASSERT_GT(a.rows, 10u);
+  ASSERT_GT(b.rows, 10u);
+  ASSERT_NEAR(a["time"].back(), 0.2, 1e-9);
+  ASSERT_NEAR(b["time"].back(), 0.2, 1e-9);
+  EXPECT_FALSE(a.has("frozen"));
+  ASSERT_TRUE(b.has("frozen"));
+  EXPECT_EQ(b["frozen"].back(), 1.0);
+  EXPECT_NEAR(b["frozen_seconds"].back(), 0.15, 1e-9);
+  EXPECT_EQ(b["thaws"].back(), 0.0);
+  EXPECT_LT(b["lift_ratio"].back(), 0.9);
+  const double T0 = 298.15;
+  const double rise = a["T_mean"].back() - T0;
+  ASSERT_GT(rise, 0.1);
+  EXPECT_NEAR(b["T_mean"].back() - T0, rise, 0.005 * rise);
+  EXPECT_NEAR(b["Q_convection"].back(), a["Q_convection"].back(), 0.002 * a["Q_convection"].back());
+  EXPECT_NEAR(b["Q_conduction_wall"].back(), a["Q_conduction_wall"].back(),
+              0.05 * a["Q_conduction_wall"].back());
+  const double cooling = 373.15 - a["fluid_T_out"].back();  // the gas's, inlet to outlet
+  EXPECT_NEAR(b["fluid_T_out"].back(), a["fluid_T_out"].back(), 0.002 * cooling);
+  EXPECT_LT(std::abs(b["energy_balance_error"].back()), 1e-9);
+
+  const std::string run_json = read_file(tmp.path() / "frozen" / "run.json");
+  EXPECT_NE(run_json.find("\"frozen_bed\": {\"frozen\": true, \"frozen_seconds\": 0.15"),
+            std::string::npos)
+      << run_json;
+  EXPECT_NE(run_json.find("\"coupling_steps\": 530,"), std::string::npos) << run_json;
+  EXPECT_NE(read_file(tmp.path() / "full" / "run.json").find("\"coupling_steps\": 2000,"),
+            std::string::npos);
+
+  const ProcessResult first = run_process(demo_run(tmp.path() / "split", "0.1", true), 600);
+  ASSERT_EQ(first.exit_code, 0) << first.output;
+  const ProcessResult resumed =
+      run_process({bin("bedsim"), "resume", tmp.str("split"), "--end-time", "0.2"}, 600);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_EQ(read_file(tmp.path() / "split" / "series.csv"),
+            read_file(tmp.path() / "frozen" / "series.csv"));
+}
+
+}  // namespace
+}  // namespace bedsim::test
