@@ -67,6 +67,102 @@ Engine::Engine(std::vector<Material> materials, std::vector<ParticleType> types,
   settings_.particle_particle.derive();
   settings_.particle_wall.derive();
   thread_stats_.resize(static_cast<std::size_t>(omp_get_max_threads()));
+  build_shell_geometry();
+}
+
+void Engine::build_shell_geometry() {
+  const int N = settings_.heat.shells;
+  if (N < 2 || N > kMaxShells) {
+    throw std::invalid_argument("Engine: heat.shells = " + std::to_string(N) + ", expected 2 to " +
+                                std::to_string(kMaxShells));
+  }
+  shells_on_.assign(materials_.size(),
+                    settings_.heat.intra_particle == IntraParticle::Shells ? 1 : 0);
+  shell_volume_fraction_.assign(types_.size(), {});
+  shell_face_factor_.assign(types_.size(), {});
+  for (std::size_t t = 0; t < types_.size(); ++t) {
+    // Nodes at r_k = k dr, k = 0 .. N (dr = R / N, R the equal-volume radius); node k owns
+    // [(k - 1/2) dr, (k + 1/2) dr] clipped to [0, R]; faces at (k + 1/2) dr.
+    const double R = types_[t].equivalent_radius, dr = R / N;
+    for (int k = 0; k <= N; ++k) {
+      const double lo = std::max(0.0, (k - 0.5) * dr), hi = std::min(R, (k + 0.5) * dr);
+      shell_volume_fraction_[t][static_cast<std::size_t>(k)] = (hi * hi * hi - lo * lo * lo) / (R * R * R);
+      if (k < N) {
+        const double r_f = (k + 0.5) * dr;
+        shell_face_factor_[t][static_cast<std::size_t>(k)] = 4.0 * M_PI * r_f * r_f / dr;
+      }
+    }
+  }
+}
+
+void Engine::enable_shells(std::size_t material) {
+  if (material >= materials_.size()) throw std::out_of_range("Engine::enable_shells: no such material");
+  if (shells_on_[material]) return;
+  shells_on_[material] = 1;
+  for (std::size_t i = 0; i < size(); ++i) {
+    if (types_[p_.type[i]].material == material) p_.shell[i].T.fill(p_.temperature[i]);
+  }
+}
+
+double Engine::mean_temperature(std::size_t i) const {
+  const ParticleType& t = types_[p_.type[i]];
+  if (!shells_on_[t.material]) return p_.temperature[i];
+  const auto& vf = shell_volume_fraction_[p_.type[i]];
+  double T = 0.0;
+  for (int k = 0; k <= settings_.heat.shells; ++k) {
+    T += vf[static_cast<std::size_t>(k)] * p_.shell[i].T[static_cast<std::size_t>(k)];
+  }
+  return T;
+}
+
+double Engine::surface_capacity(std::size_t i) const {
+  const ParticleType& t = types_[p_.type[i]];
+  const double mc = t.mass * materials_[t.material].heat_capacity;
+  if (!shells_on_[t.material]) return mc;
+  return mc * shell_volume_fraction_[p_.type[i]][static_cast<std::size_t>(settings_.heat.shells)];
+}
+
+void Engine::update_temperature(std::size_t i, double dt) {
+  const ParticleType& t = types_[p_.type[i]];
+  const Material& m = materials_[t.material];
+  const double mc = t.mass * m.heat_capacity;
+  if (!shells_on_[t.material]) {
+    p_.temperature[i] += dt * p_.q_total[i] / mc;
+    return;
+  }
+  // Implicit Euler inside, the boundary heat explicit (of the step's start, as every rate):
+  //   C_k (T'_k - T_k) / dt = G_{k-1} (T'_{k-1} - T'_k) + G_k (T'_{k+1} - T'_k) + [k = N] Q,
+  // tridiagonal, solved by the Thomas algorithm; the internal fluxes cancel in the sum, so the
+  // particle gains exactly Q dt.
+  const std::size_t N = static_cast<std::size_t>(settings_.heat.shells);
+  const auto& vf = shell_volume_fraction_[p_.type[i]];
+  const auto& ff = shell_face_factor_[p_.type[i]];
+  std::array<double, kMaxShells + 1>& T = p_.shell[i].T;
+  std::array<double, kMaxShells + 1> c_mod{}, d_mod{};
+  for (std::size_t k = 0; k <= N; ++k) {
+    const double C = mc * vf[k] / dt;
+    const double g_left = k > 0 ? m.conductivity * ff[k - 1] : 0.0;
+    const double g_right = k < N ? m.conductivity * ff[k] : 0.0;
+    const double a = -g_left, b = C + g_left + g_right, c = -g_right;
+    const double d = C * T[k] + (k == N ? p_.q_total[i] : 0.0);
+    const double denom = k > 0 ? b - a * c_mod[k - 1] : b;
+    c_mod[k] = c / denom;
+    d_mod[k] = (k > 0 ? d - a * d_mod[k - 1] : d) / denom;
+  }
+  T[N] = d_mod[N];
+  for (std::size_t k = N; k-- > 0;) T[k] = d_mod[k] - c_mod[k] * T[k + 1];
+  p_.temperature[i] = T[N];
+}
+
+std::vector<double> Engine::biot_by_material() const {
+  std::vector<double> bi(materials_.size(), 0.0);
+  for (std::size_t i = 0; i < size(); ++i) {
+    const ParticleType& t = types_[p_.type[i]];
+    const double h = p_.hA[i] / t.shape.surface_area();
+    bi[t.material] = std::max(bi[t.material], h * t.shape.equivalent_diameter() /
+                                                  materials_[t.material].conductivity);
+  }
+  return bi;
 }
 
 std::size_t Engine::add_particle(std::uint16_t type, const Vec3& x, const Quat& q, const Vec3& v,
@@ -88,6 +184,7 @@ std::size_t Engine::add_particle(std::uint16_t type, const Vec3& x, const Quat& 
   p_.F[i].setZero();
   p_.T[i].setZero();
   p_.temperature[i] = temperature;
+  p_.shell[i].T.fill(temperature);
   p_.beta_v[i].setZero();
   p_.buoyancy[i].setZero();
   radius_.push_back(t.bounding_radius);
@@ -162,7 +259,6 @@ void Engine::step() {
       exchange_.buoyancy[i] += hdt * p_.buoyancy[i];
     }
     if (heat) {
-      const double mc = t.mass * materials_[t.material].heat_capacity;
       if (exchange) {
         exchange_.hA[i] += dt * p_.hA[i];
         exchange_.hA_Tp[i] += dt * p_.hA[i] * p_.temperature[i];
@@ -170,7 +266,7 @@ void Engine::step() {
       p_.e_wall[i] += dt * p_.q_wall[i];
       p_.e_conv[i] += dt * p_.q_conv[i];
       p_.e_pp[i] += dt * p_.q_pp[i];
-      p_.temperature[i] += dt * p_.q_total[i] / mc;
+      update_temperature(i, dt);
     }
   }
   if (exchange) exchange_.elapsed += dt;
@@ -555,7 +651,7 @@ double Engine::thermal_energy() const {
   double e = 0.0;
   for (std::size_t i = 0; i < size(); ++i) {
     const ParticleType& t = types_[p_.type[i]];
-    e += t.mass * materials_[t.material].heat_capacity * p_.temperature[i];
+    e += t.mass * materials_[t.material].heat_capacity * mean_temperature(i);
   }
   return e;
 }
@@ -575,6 +671,7 @@ void Engine::save_state(State& s) const {
   s.wall_state = wall_state_;
   s.fluid = fluid_;
   s.exchange = exchange_;
+  s.shells_on = shells_on_;
   s.frozen = frozen_;
   s.pair_touching = frozen_ ? pair_touching_ : std::vector<std::uint8_t>();
   s.frozen_pair_conductance = frozen_pair_conductance_;
@@ -610,6 +707,12 @@ void Engine::load_state(const State& s) {
   wall_conductance_.assign(wall_state_.size(), 0.0);
   fluid_ = s.fluid;
   exchange_ = s.exchange;
+  if (s.shells_on.size() != materials_.size()) {
+    throw std::invalid_argument("Engine::load_state: shell flags for " +
+                                std::to_string(s.shells_on.size()) + " materials, expected " +
+                                std::to_string(materials_.size()));
+  }
+  shells_on_ = s.shells_on;
   frozen_ = s.frozen;
   frozen_pair_conductance_ = s.frozen_pair_conductance;
   frozen_wall_conductance_ = s.frozen_wall_conductance;
@@ -671,7 +774,6 @@ void Engine::frozen_rates() {
   double rate_max = 0.0;
 #pragma omp parallel for schedule(static) reduction(max : rate_max) if (parallel)
   for (std::size_t i = 0; i < n; ++i) {
-    const ParticleType& t = types_[p_.type[i]];
     double q_pp = 0.0, q_wall = 0.0, q_conv = 0.0, g_sum = 0.0;
     for (std::uint32_t p = list_.begin(i); p < list_.end(i); ++p) {
       if (!pair_touching_[p]) continue;
@@ -699,8 +801,7 @@ void Engine::frozen_rates() {
     p_.q_wall[i] = q_wall;
     p_.q_conv[i] = q_conv;
     p_.q_total[i] = q_pp + q_wall + q_conv;
-    const double mc = t.mass * materials_[t.material].heat_capacity;
-    rate_max = std::max(rate_max, (g_sum + (fluid_.active ? p_.hA[i] : 0.0)) / mc);
+    rate_max = std::max(rate_max, (g_sum + (fluid_.active ? p_.hA[i] : 0.0)) / surface_capacity(i));
   }
   thermal_rate_max_ = rate_max;
   // The network's counts (what a full step would report; a resumed engine has no others).
@@ -721,14 +822,12 @@ void Engine::frozen_step(std::uint64_t dem_steps) {
   const bool heat = settings_.heat.enabled;
 #pragma omp parallel for schedule(static) if (n >= kParallelParticles)
   for (std::size_t i = 0; i < n; ++i) {
-    const ParticleType& t = types_[p_.type[i]];
     if (exchange) {
       exchange_.beta[i] += dt * p_.beta[i];
       exchange_.beta_v[i] += dt * p_.beta_v[i];
       exchange_.buoyancy[i] += dt * p_.buoyancy[i];
     }
     if (heat) {
-      const double mc = t.mass * materials_[t.material].heat_capacity;
       if (exchange) {
         exchange_.hA[i] += dt * p_.hA[i];
         exchange_.hA_Tp[i] += dt * p_.hA[i] * p_.temperature[i];
@@ -736,7 +835,7 @@ void Engine::frozen_step(std::uint64_t dem_steps) {
       p_.e_wall[i] += dt * p_.q_wall[i];
       p_.e_conv[i] += dt * p_.q_conv[i];
       p_.e_pp[i] += dt * p_.q_pp[i];
-      p_.temperature[i] += dt * p_.q_total[i] / mc;
+      update_temperature(i, dt);
     }
   }
   if (exchange) exchange_.elapsed += dt;

@@ -16,6 +16,7 @@
 // network (conductances of the freeze) with the gas, over steps set by the thermal time scale.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -27,6 +28,12 @@
 
 namespace bedsim::dem {
 
+/// Node temperatures of a particle's radial shells, centre (0) to surface (shells), K; used only
+/// for particles whose material has shells (Engine::enable_shells).
+struct ShellTemperatures {
+  std::array<double, kMaxShells + 1> T{};
+};
+
 /// Per-particle arrays (structure of arrays). visit() lists every array once, for resizing,
 /// reordering and checkpoints, so a new array cannot be forgotten by any of them.
 struct ParticleArrays {
@@ -37,7 +44,8 @@ struct ParticleArrays {
   std::vector<Mat3> R;                 // rotation matrix of q (cached)
   std::vector<Vec3> omega;             // angular velocity, world, rad/s
   std::vector<Vec3> F, T;              // force (N) and torque (N m) of the last evaluation
-  std::vector<double> temperature;     // K
+  std::vector<double> temperature;     // K (with shells: the surface node's)
+  std::vector<ShellTemperatures> shell;  // K, radial nodes (materials with shells only)
   // Gas-exchange terms of the last evaluation (integrated by the half kicks, see
   // ExchangeIntegrals): drag coefficient beta (N s/m), beta v (N), buoyancy (N), h A (W/K).
   std::vector<double> beta;
@@ -50,7 +58,7 @@ struct ParticleArrays {
 
   template <class Fn>
   void visit(Fn&& f) {
-    f(id); f(type); f(x); f(v); f(L); f(q); f(R); f(omega); f(F); f(T); f(temperature);
+    f(id); f(type); f(x); f(v); f(L); f(q); f(R); f(omega); f(F); f(T); f(temperature); f(shell);
     f(beta); f(beta_v); f(buoyancy); f(hA); f(q_total); f(q_wall); f(q_conv); f(q_pp);
     f(e_wall); f(e_conv); f(e_pp);
   }
@@ -183,8 +191,21 @@ class Engine {
   double max_speed() const;
   /// Particles outside the domain box.
   std::size_t escaped() const;
-  /// Thermal energy sum m c_p T, J.
+  /// Thermal energy sum m c_p T, J (with shells: over the nodes' volumes).
   double thermal_energy() const;
+
+  /// Radial shells (docs/heat.md "Inside a particle"): from now on the particles of `material`
+  /// carry settings().heat.shells shells of equal thickness on their equal-volume sphere, each
+  /// node starting at the particle's temperature; contacts and the gas see the surface node,
+  /// the heat they bring enters it, conduction inside is implicit (Fourier's law between nodes).
+  void enable_shells(std::size_t material);
+  bool has_shells(std::size_t material) const {
+    return material < shells_on_.size() && shells_on_[material] != 0;
+  }
+  /// The particle's volume-mean temperature, K (the lumped temperature without shells).
+  double mean_temperature(std::size_t i) const;
+  /// Largest Biot number h d_p / k_p of the last evaluation per material (MODEL.md 3).
+  std::vector<double> biot_by_material() const;
 
   /// Per-pair state carried between steps (contact history).
   struct PairState {
@@ -226,6 +247,12 @@ class Engine {
   void fluid_forcing(std::size_t i, Vec3& F, double& Q_conv);
   /// Heat rates of the frozen network at the current temperatures (sets q_*, hA, beta).
   void frozen_rates();
+  /// Advances particle i's temperature over dt with its heat rate q_total: explicit Euler
+  /// (lumped) or the implicit shell solve with q_total into the surface node.
+  void update_temperature(std::size_t i, double dt);
+  /// Heat capacity that an explicit boundary flux sees, J/K: m c, or the surface node's.
+  double surface_capacity(std::size_t i) const;
+  void build_shell_geometry();
 
   std::vector<Material> materials_;
   std::vector<ParticleType> types_;
@@ -247,6 +274,12 @@ class Engine {
   std::vector<std::uint8_t> pair_touching_;
   std::vector<WallState> wall_state_;  // size() x walls_.size()
   std::vector<double> wall_conductance_;  // W/K of the last evaluation, size() x walls_.size()
+
+  // Radial shells: per material on/off; per type the nodes' volume fractions and the faces'
+  // conductance factors 4 pi r_f^2 / dr (m; times k gives W/K).
+  std::vector<std::uint8_t> shells_on_;
+  std::vector<std::array<double, kMaxShells + 1>> shell_volume_fraction_;
+  std::vector<std::array<double, kMaxShells>> shell_face_factor_;
 
   // Frozen bed.
   bool frozen_ = false;
@@ -280,6 +313,7 @@ struct Engine::State {
   std::vector<WallState> wall_state;
   FluidForcing fluid;
   ExchangeIntegrals exchange;
+  std::vector<std::uint8_t> shells_on;  // per material
   // Frozen bed (empty arrays when not frozen).
   bool frozen = false;
   std::vector<std::uint8_t> pair_touching;

@@ -68,8 +68,17 @@ enum class ContactRadiusModel : std::uint8_t {
   ZhouYuZulli,            // the overlap radius scaled by (E*_sim / E*_real)^(1/5)
 };
 
+/// Temperature inside a particle (docs/heat.md "Inside a particle"): uniform (the lumped model
+/// of MODEL.md 3), or radial shells on its equal-volume sphere.
+enum class IntraParticle : std::uint8_t { Lumped, Shells, Auto };
+
+/// The most shells a particle can carry (nodes: shells + 1, from the centre to the surface).
+inline constexpr int kMaxShells = 16;
+
 struct HeatSettings {
   bool enabled = true;
+  IntraParticle intra_particle = IntraParticle::Lumped;
+  int shells = 8;  // radial shells of equal thickness (2 .. kMaxShells)
   ContactRadiusModel contact_radius = ContactRadiusModel::HertzEquivalentSphere;
   bool particle_particle = true;
   bool particle_wall = true;

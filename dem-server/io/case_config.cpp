@@ -91,6 +91,10 @@ const std::vector<KeySpec>& dem_keys() {
       {"heat.particle_particle", "bool", "-", "true", "Particle-particle conduction (Eq. 19)"},
       {"heat.particle_wall", "bool", "-", "true", "Particle-wall conduction"},
       {"heat.convection", "bool", "-", "true", "Fluid-particle convection (Eq. 23)"},
+      {"heat.intra_particle", "string", "-", "\"lumped\"",
+       "Temperature inside a particle: \"lumped\" (uniform, MODEL.md 3), \"shells\" (radial shells "
+       "on the equal-volume sphere) or \"auto\" (shells for a material once its Biot number passes 0.1)"},
+      {"heat.shells", "integer", "-", "8", "Radial shells of equal thickness (2 to 16; docs/heat.md)"},
       {"heat.nusselt", "string", "-", "\"non-spherical\"",
        "\"non-spherical\" (Eq. 26), \"ranz-marshall\" or \"gunn\""},
       {"coupling", "table", "-", "defaults", "Particle-side coupling with the gas"},
@@ -295,6 +299,16 @@ DemCase read_dem_case(const toml::table& root, const std::string& file,
   h.contact_radius = radius == "hertz"     ? ContactRadiusModel::HertzEquivalentSphere
                      : radius == "overlap" ? ContactRadiusModel::GeometricOverlap
                                            : ContactRadiusModel::ZhouYuZulli;
+  const std::string intra = heat.choice("intra_particle", "lumped", {"lumped", "shells", "auto"});
+  h.intra_particle = intra == "lumped" ? IntraParticle::Lumped
+                     : intra == "shells" ? IntraParticle::Shells
+                                         : IntraParticle::Auto;
+  const std::int64_t shells = heat.integer("shells", 8);
+  if (shells < 2 || shells > kMaxShells) {
+    heat.fail("shells", fmt::format("must be 2 to {} (radial shells of equal thickness), not {}",
+                                    kMaxShells, shells));
+  }
+  h.shells = static_cast<int>(shells);
   h.particle_particle = heat.flag("particle_particle", true);
   h.particle_wall = heat.flag("particle_wall", true);
   h.convection = heat.flag("convection", true);

@@ -101,7 +101,7 @@ void fields(Stream& s, State& st) {
   s.pod(st.forces_ready);
   auto& p = st.particles;
   s.vec(p.id); s.vec(p.type); s.vec(p.x); s.vec(p.v); s.vec(p.L); s.vec(p.q); s.vec(p.R);
-  s.vec(p.omega); s.vec(p.F); s.vec(p.T); s.vec(p.temperature); s.vec(p.beta); s.vec(p.beta_v);
+  s.vec(p.omega); s.vec(p.F); s.vec(p.T); s.vec(p.temperature); s.vec(p.shell); s.vec(p.beta); s.vec(p.beta_v);
   s.vec(p.buoyancy); s.vec(p.hA); s.vec(p.q_total); s.vec(p.q_wall); s.vec(p.q_conv);
   s.vec(p.q_pp); s.vec(p.e_wall); s.vec(p.e_conv); s.vec(p.e_pp);
   s.vec(st.list_offset);
@@ -118,6 +118,7 @@ void fields(Stream& s, State& st) {
   auto& e = st.exchange;
   s.pod(e.elapsed); s.vec(e.beta); s.vec(e.beta_v); s.vec(e.buoyancy); s.vec(e.hA);
   s.vec(e.hA_Tp);
+  s.vec(st.shells_on);
   s.pod(st.frozen);
   s.vec(st.pair_touching);
   s.vec(st.frozen_pair_conductance);

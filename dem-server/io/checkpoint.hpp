@@ -18,7 +18,7 @@ class CheckpointError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-inline constexpr std::uint32_t kCheckpointFormat = 3;
+inline constexpr std::uint32_t kCheckpointFormat = 4;
 
 /// Named scalars stored beside the engine state (e.g. the server's coupling step counter).
 using CheckpointExtras = std::map<std::string, double>;

@@ -9,7 +9,9 @@ namespace bedsim::dem {
 TemperatureStats temperature_stats(const Engine& engine) {
   // Welford's update: exact for equal values (a uniform bed has std 0, not round-off).
   TemperatureStats s;
-  const std::vector<double>& T = engine.particles().temperature;
+  // The particles' volume-mean temperatures (with radial shells the surface node differs).
+  std::vector<double> T(engine.size());
+  for (std::size_t i = 0; i < T.size(); ++i) T[i] = engine.mean_temperature(i);
   if (T.empty()) return s;
   double mean = 0.0, m2 = 0.0;
   s.min = T[0];

@@ -9,8 +9,9 @@ std::vector<VtkArray> snapshot_arrays(const Engine& engine) {
   const std::size_t n = p.size();
   VtkArray id{"id", 1, {}}, type{"type", 1, {}}, vel{"velocity", 3, {}}, speed{"speed", 1, {}},
       omega{"angular_velocity", 3, {}}, axis{"axis", 3, {}}, quat{"orientation", 4, {}},
-      semi{"semi_axes", 3, {}}, temp{"temperature", 1, {}}, heat{"heat_rate", 1, {}};
-  for (VtkArray* a : {&id, &type, &vel, &speed, &omega, &axis, &quat, &semi, &temp, &heat}) {
+      semi{"semi_axes", 3, {}}, temp{"temperature", 1, {}}, surface{"surface_temperature", 1, {}},
+      heat{"heat_rate", 1, {}};
+  for (VtkArray* a : {&id, &type, &vel, &speed, &omega, &axis, &quat, &semi, &temp, &surface, &heat}) {
     a->values.reserve(n * static_cast<std::size_t>(a->components));
   }
   for (std::size_t i = 0; i < n; ++i) {
@@ -25,10 +26,11 @@ std::vector<VtkArray> snapshot_arrays(const Engine& engine) {
     quat.values.insert(quat.values.end(), {p.q[i].w(), p.q[i].x(), p.q[i].y(), p.q[i].z()});
     const ShapeParams& s = engine.types()[p.type[i]].shape.params();
     semi.values.insert(semi.values.end(), {s.a, s.b, s.c});
-    temp.values.push_back(p.temperature[i]);
+    temp.values.push_back(engine.mean_temperature(i));  // the volume mean (with shells)
+    surface.values.push_back(p.temperature[i]);
     heat.values.push_back(p.q_total[i]);
   }
-  return {id, type, vel, speed, omega, axis, quat, semi, temp, heat};
+  return {id, type, vel, speed, omega, axis, quat, semi, temp, surface, heat};
 }
 
 void SnapshotWriter::write(const Engine& engine, const std::string& path, double time) {

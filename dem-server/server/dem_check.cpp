@@ -84,6 +84,15 @@ int check_command(const std::string& case_file, bool json) {
     models = fmt::format("contact radius: {}; particle types: {}; walls: {}",
                          radius[static_cast<int>(c.settings.heat.contact_radius)], c.types.size(),
                          c.walls.size());
+    const HeatSettings& h = c.settings.heat;
+    models += h.intra_particle == IntraParticle::Lumped
+                  ? std::string("; inside particles: lumped (MODEL.md 3; a run warns where the "
+                                "Biot number passes 0.1)")
+              : h.intra_particle == IntraParticle::Shells
+                  ? fmt::format("; inside particles: {} radial shells on the equal-volume sphere",
+                                h.shells)
+                  : fmt::format("; inside particles: lumped, {} radial shells for a material "
+                                "once its Biot number passes 0.1", h.shells);
     const FrozenBedSpec& f = c.frozen_bed;
     if (f.mode == FrozenBedSpec::Mode::Off) {
       models += "; frozen bed: off (full DEM throughout; dem.frozen_bed.mode = \"auto\" freezes "

@@ -82,6 +82,8 @@ class DemServer {
   /// the gas lifts (case_.frozen_bed).
   void frozen_bed_control();
   void check_biot(std::map<std::string, double>& values);
+  /// heat.intra_particle = "auto": radial shells for a material whose Biot number passed 0.1.
+  void switch_to_shells();
   std::vector<char> biot_warned_;  // per material
   pb::Envelope& envelope() {
     out_.Clear();
@@ -103,6 +105,7 @@ class DemServer {
   double frozen_since_ = -1.0;          // s when the bed last froze (-1: not frozen)
   double frozen_seconds_ = 0.0;         // simulated time spent frozen, s
   std::uint64_t thaws_ = 0;
+  Clock::time_point last_frozen_report_{};  // the last "does not freeze yet" message
   std::unique_ptr<SnapshotWriter> snapshots_;
 };
 
@@ -378,6 +381,7 @@ void DemServer::advance(const pb::FluidToParticle& gas) {
     coupler_->deposit_voidage(e, fields_);
   }
   frozen_bed_control();
+  switch_to_shells();
 }
 
 void DemServer::frozen_bed_control() {
@@ -388,8 +392,25 @@ void DemServer::frozen_bed_control() {
   if (!e.frozen()) {
     if (e.time() < f.after - 1e-9 * f.after) return;
     const double v = e.max_speed();
-    if (v >= f.max_speed) return;
-    if (f.mode == FrozenBedSpec::Mode::Auto && lift >= f.max_lift) return;
+    const bool lifted = f.mode == FrozenBedSpec::Mode::Auto && lift >= f.max_lift;
+    if (v >= f.max_speed || lifted) {
+      // Say why not, now and then: a user waiting for the speed-up should know what holds it.
+      if (Clock::now() - last_frozen_report_ > std::chrono::seconds(10)) {
+        last_frozen_report_ = Clock::now();
+        const std::string msg = fmt::format(
+            "the bed does not freeze yet at t = {:.6g} s: {}{}{}", e.time(),
+            v >= f.max_speed ? fmt::format("the fastest particle moves at {:.3g} m/s "
+                                           "(dem.frozen_bed.max_speed {} m/s)", v, f.max_speed)
+                             : std::string(),
+            v >= f.max_speed && lifted ? "; " : "",
+            lifted ? fmt::format("the gas lifts {:.3g} of its weight (dem.frozen_bed.max_lift {})",
+                                 lift, f.max_lift)
+                   : std::string());
+        spdlog::info("{}", msg);
+        send_progress("not frozen", -1.0, msg, {{"time", e.time()}, {"lift_ratio", lift}, {"max_speed", v}});
+      }
+      return;
+    }
     e.freeze();
     frozen_since_ = e.time();
     const std::string msg = fmt::format(
@@ -463,26 +484,39 @@ void DemServer::output(const pb::Control& c, std::uint64_t of_sequence) {
   send_ack(of_sequence, "output", &values);
 }
 
+void DemServer::switch_to_shells() {
+  // heat.intra_particle = "auto": a material gets radial shells at the end of the first
+  // coupling step where its Biot number passes 0.1; its particles' profiles start uniform at
+  // their temperatures then (below 0.1 the lumped model is within a few % of uniform).
+  if (case_.settings.heat.intra_particle != IntraParticle::Auto) return;
+  const std::vector<double> bi = engine_->biot_by_material();
+  for (std::size_t m = 0; m < bi.size(); ++m) {
+    if (bi[m] <= 0.1 || engine_->has_shells(m)) continue;
+    engine_->enable_shells(m);
+    const std::string msg = fmt::format(
+        "the Biot number of material '{}' reached {:.3g} at t = {:.6g} s: its particles now carry "
+        "{} radial shells (heat.intra_particle = \"auto\")",
+        case_.materials[m].name, bi[m], engine_->time(), case_.settings.heat.shells);
+    spdlog::info("{}", msg);
+    send_progress("shells", -1.0, msg, {{"biot", bi[m]}});
+  }
+}
+
 void DemServer::check_biot(std::map<std::string, double>& values) {
   // Bi = h d_p / k_p with h = (h A) / A of the last evaluation (MODEL.md section 3).
-  const ParticleArrays& p = engine_->particles();
-  std::vector<double> bi_max(case_.materials.size(), 0.0);
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    const ParticleType& t = engine_->types()[p.type[i]];
-    const double h = p.hA[i] / t.shape.surface_area();
-    const double bi = h * t.shape.equivalent_diameter() / case_.materials[t.material].conductivity;
-    bi_max[t.material] = std::max(bi_max[t.material], bi);
-  }
+  const std::vector<double> bi_max = engine_->biot_by_material();
   biot_warned_.resize(case_.materials.size(), 0);
   double overall = 0.0;
   for (std::size_t m = 0; m < bi_max.size(); ++m) {
     overall = std::max(overall, bi_max[m]);
-    if (bi_max[m] > 0.1 && !biot_warned_[m]) {
+    if (bi_max[m] > 0.1 && !biot_warned_[m] && !engine_->has_shells(m) &&
+        case_.settings.heat.intra_particle != IntraParticle::Auto) {
       biot_warned_[m] = 1;
       const std::string msg = fmt::format(
           "the Biot number of material '{}' reaches {:.3g}, above the lumped-model limit 0.1: "
           "particle temperatures are not uniform inside, the lumped model overstates the "
-          "heating of their cores", case_.materials[m].name, bi_max[m]);
+          "heating of their cores (heat.intra_particle = \"shells\" or \"auto\" resolves them)",
+          case_.materials[m].name, bi_max[m]);
       spdlog::warn("{}", msg);
       send_progress("warning", -1.0, msg, {{"biot", bi_max[m]}});
     }

@@ -138,5 +138,45 @@ TEST(SingleParticle, MomentumAndHeatExchangedBalance) {
   EXPECT_NEAR(heat_particles, -s["fluid_heat_gain"][last], 1e-9 * heat_particles);
 }
 
+// Scenario: the five pellets of the balance test above in 2 m/s of 450 K air, of a poor
+// conductor (k = 0.2 W/(m K): Biot number h d_p / k about 1), once lumped and once with
+// heat.intra_particle = "auto". The auto run switches the material to radial shells at the
+// first coupling step and says so; the particles' thermal energy (over the shells) still
+// changes by exactly what the gas gave (1e-9 relative, the coupling's balance); and their
+// volume-mean temperature rises less than the lumped model's, which heats the core as fast
+// as the surface (MODEL.md 3: the lumped model overstates the heating of the cores).
+TEST(SingleParticle, ShellsSwitchOnByBiotAndTheHeatBalanceHolds) {
+  TempDir tmp;
+  for (const char* model : {"lumped", "auto"}) {
+    write_file(tmp.path() / (std::string(model) + ".toml"),
+               stream_case(2.0, 450.0, 5, 0.02, "[5, 5, 750]", 0.1,
+                           std::string("[heat]\nintra_particle = \"") + model + "\"\n\n"));
+  }
+  const ProcessResult lumped =
+      run_process({bin("bedsim"), "run", tmp.str("lumped.toml"), "--out", tmp.str("lumped"), "--set",
+                   "materials.biomass.conductivity=0.2"}, 600);
+  ASSERT_EQ(lumped.exit_code, 0) << lumped.output;
+  const ProcessResult shells =
+      run_process({bin("bedsim"), "run", tmp.str("auto.toml"), "--out", tmp.str("auto"), "--set",
+                   "materials.biomass.conductivity=0.2"}, 600);
+  ASSERT_EQ(shells.exit_code, 0) << shells.output;
+  EXPECT_NE(shells.output.find("its particles now carry 8 radial shells"), std::string::npos)
+      << shells.output;
+  EXPECT_NE(lumped.output.find("above the lumped-model limit 0.1"), std::string::npos) << lumped.output;
+  const Csv a = read_csv(tmp.path() / "lumped" / "series.csv");
+  const Csv b = read_csv(tmp.path() / "auto" / "series.csv");
+  const std::size_t last = b.rows - 1;
+  ASSERT_EQ(a.rows, b.rows);
+  const double heat = b["E_thermal_change"][last];
+  EXPECT_GT(heat, 1e-3);
+  EXPECT_NEAR(heat, -b["fluid_heat_gain"][last], 1e-9 * heat);
+  EXPECT_GT(b["Biot_max"][last], 0.5);
+  const double rise_lumped = a["T_mean"][last] - 300.0, rise_shells = b["T_mean"][last] - 300.0;
+  std::printf("  T_mean rise: lumped %.6g K, shells %.6g K; Biot %.3g\n", rise_lumped, rise_shells,
+              b["Biot_max"][last]);
+  EXPECT_GT(rise_shells, 0.0);
+  EXPECT_LT(rise_shells, rise_lumped);
+}
+
 }  // namespace
 }  // namespace bedsim::test

@@ -69,18 +69,20 @@ TEST(BedsimRun, DemOnlyPourWritesSeriesAndValidVtk) {
        "r = vtk.vtkXMLPolyDataReader(); r.SetFileName(sys.argv[1]); r.Update()\n"
        "o = r.GetOutput(); pd = o.GetPointData()\n"
        "print(o.GetNumberOfPoints(), o.GetNumberOfVerts(), pd.GetNumberOfArrays(),\n"
-       "      pd.GetArray('temperature').GetRange()[0])\n",
+       "      pd.GetArray('temperature').GetRange()[0],\n"
+       "      pd.GetArray('surface_temperature').GetRange()[0])\n",
        vtp.string()},
       60);
   ASSERT_EQ(py.exit_code, 0) << py.output;
   std::istringstream out(py.output);
   int points = 0, verts = 0, arrays = 0;
-  double t_min = 0.0;
-  out >> points >> verts >> arrays >> t_min;
+  double t_min = 0.0, t_surface_min = 0.0;
+  out >> points >> verts >> arrays >> t_min >> t_surface_min;
   EXPECT_EQ(points, 60);
   EXPECT_EQ(verts, 60);
-  EXPECT_EQ(arrays, 10);
+  EXPECT_EQ(arrays, 11);
   EXPECT_NEAR(t_min, 298.15, 1e-6);
+  EXPECT_EQ(t_surface_min, t_min);  // lumped: the surface is the particle's temperature
   const std::string pvd = read_file(tmp.path() / "run" / "particles" / "particles.pvd");
   EXPECT_NE(pvd.find("particles_000003.vtp"), std::string::npos);
 }
