@@ -26,9 +26,9 @@ namespace {
 /// Runs an OpenFOAM utility in a case directory with its output in a log; throws on failure.
 void run_utility(const std::vector<std::string>& argv, const fs::path& case_dir,
                  const fs::path& log) {
-  std::string cmd = "cd '" + case_dir.string() + "' && WM_PROJECT_DIR=/usr/share/openfoam";
+  std::string cmd = "cd '" + fs::absolute(case_dir).string() + "' && WM_PROJECT_DIR=/usr/share/openfoam";
   for (const std::string& a : argv) cmd += " '" + a + "'";
-  cmd += " > '" + log.string() + "' 2>&1";
+  cmd += " > '" + fs::absolute(log).string() + "' 2>&1";
   const int st = std::system(cmd.c_str());
   if (st != 0) {
     std::ifstream in(log);
@@ -46,7 +46,9 @@ FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
                           const std::string& endpoint, const std::string& hash,
                           const std::string& resume_path) {
   FluidLaunch l;
-  const fs::path run(run_dir);
+  // Absolute: the OpenFOAM utilities run in the case folder (cd), and a relative run
+  // directory (the default runs/<name>) would not be found from there.
+  const fs::path run = fs::absolute(run_dir);
   const std::string resolved = (run / "case.resolved.toml").string();
   if (s.backend == "none") return l;
   if (s.backend == "prescribed" || s.backend == "builtin") {
@@ -97,7 +99,7 @@ FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
                                        endpoint, "-caseHash", hash};
     if (!resume_path.empty()) {
       solver.push_back("-resumeFrom");
-      solver.push_back(resume_path);
+      solver.push_back(fs::absolute(resume_path).string());
     }
     if (s.openfoam_processes > 1) {
       l.argv = {"mpirun", "--allow-run-as-root", "--oversubscribe", "-np",

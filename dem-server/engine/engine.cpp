@@ -122,6 +122,17 @@ double Engine::surface_capacity(std::size_t i) const {
   return mc * shell_volume_fraction_[p_.type[i]][static_cast<std::size_t>(settings_.heat.shells)];
 }
 
+void Engine::advance_heat(std::size_t i, double dt, bool exchange) {
+  if (exchange) {
+    exchange_.hA[i] += dt * p_.hA[i];
+    exchange_.hA_Tp[i] += dt * p_.hA[i] * p_.temperature[i];
+  }
+  p_.e_wall[i] += dt * p_.q_wall[i];
+  p_.e_conv[i] += dt * p_.q_conv[i];
+  p_.e_pp[i] += dt * p_.q_pp[i];
+  update_temperature(i, dt);
+}
+
 void Engine::update_temperature(std::size_t i, double dt) {
   const ParticleType& t = types_[p_.type[i]];
   const Material& m = materials_[t.material];
@@ -258,16 +269,7 @@ void Engine::step() {
       exchange_.beta_v[i] += hdt * p_.beta_v[i];
       exchange_.buoyancy[i] += hdt * p_.buoyancy[i];
     }
-    if (heat) {
-      if (exchange) {
-        exchange_.hA[i] += dt * p_.hA[i];
-        exchange_.hA_Tp[i] += dt * p_.hA[i] * p_.temperature[i];
-      }
-      p_.e_wall[i] += dt * p_.q_wall[i];
-      p_.e_conv[i] += dt * p_.q_conv[i];
-      p_.e_pp[i] += dt * p_.q_pp[i];
-      update_temperature(i, dt);
-    }
+    if (heat) advance_heat(i, dt, exchange);
   }
   if (exchange) exchange_.elapsed += dt;
   counters_.seconds_integration += omp_get_wtime() - t1;
@@ -827,16 +829,7 @@ void Engine::frozen_step(std::uint64_t dem_steps) {
       exchange_.beta_v[i] += dt * p_.beta_v[i];
       exchange_.buoyancy[i] += dt * p_.buoyancy[i];
     }
-    if (heat) {
-      if (exchange) {
-        exchange_.hA[i] += dt * p_.hA[i];
-        exchange_.hA_Tp[i] += dt * p_.hA[i] * p_.temperature[i];
-      }
-      p_.e_wall[i] += dt * p_.q_wall[i];
-      p_.e_conv[i] += dt * p_.q_conv[i];
-      p_.e_pp[i] += dt * p_.q_pp[i];
-      update_temperature(i, dt);
-    }
+    if (heat) advance_heat(i, dt, exchange);
   }
   if (exchange) exchange_.elapsed += dt;
   clock_steps_ += dem_steps;

@@ -250,6 +250,9 @@ class Engine {
   /// Advances particle i's temperature over dt with its heat rate q_total: explicit Euler
   /// (lumped) or the implicit shell solve with q_total into the surface node.
   void update_temperature(std::size_t i, double dt);
+  /// The heat part of a step for particle i: the gas-exchange and energy integrals over dt,
+  /// then update_temperature.
+  void advance_heat(std::size_t i, double dt, bool exchange);
   /// Heat capacity that an explicit boundary flux sees, J/K: m c, or the surface node's.
   double surface_capacity(std::size_t i) const;
   void build_shell_geometry();

@@ -29,14 +29,16 @@ double json_number(const std::string& json, const std::string& key) {
 // heat them) run for 0.05 s of heating with `--fluid openfoam` completes, and its series shows
 // the bed heating: T_mean rises from row to row, stays between the particles' initial 298.15 K
 // and the gas and floor temperature 373.15 K (second law: nothing in the scene is hotter), and
-// the gas gives heat to the particles (Q_convection > 0).
+// the gas gives heat to the particles (Q_convection > 0). The run directory is given relative
+// to the working directory, as users do (the default is runs/<name>): blockMesh, which runs in
+// the OpenFOAM case folder, still finds its log (it did not, before 2026-12-16).
 TEST(BedsimRunOpenFoam, DemoCompletesAndTheBedHeats) {
   if (!have_openfoam()) GTEST_SKIP() << "bedsimFoam not built";
   TempDir tmp;
   const ProcessResult r = run_process({bin("bedsim"), "run", source("cases/demo/demo.toml"), "--out",
-                                       tmp.str("run"), "--fluid", "openfoam", "--set",
+                                       "run", "--fluid", "openfoam", "--set",
                                        "run.end_time=0.05", "--set", "run.snapshot_interval=0.05"},
-                                      600);
+                                      600, tmp.str());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const Csv s = read_csv(tmp.path() / "run" / "series.csv");
   ASSERT_GE(s.rows, 5u);
