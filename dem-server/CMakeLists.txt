@@ -11,6 +11,9 @@ if(NOT BEDSIM_DEM_SRCS)
 endif()
 add_library(bedsim_dem STATIC ${BEDSIM_DEM_SRCS})
 target_include_directories(bedsim_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# The limits' gas estimates (io/limits.cpp) use the air properties the fluid backends share
+# (fluid-adapter/common/gas_properties.hpp, header only).
+target_include_directories(bedsim_dem PRIVATE ${PROJECT_SOURCE_DIR}/fluid-adapter)
 target_link_libraries(bedsim_dem PUBLIC bedsim_config Eigen3::Eigen OpenMP::OpenMP_CXX fmt::fmt spdlog::spdlog
                                         tomlplusplus::tomlplusplus)
 # Determinism and IEEE semantics: no fast-math, no contraction across statements.

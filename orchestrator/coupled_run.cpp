@@ -18,6 +18,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <sstream>
 
 #include "bedsim/proto/schema_hash.hpp"
@@ -116,6 +117,7 @@ struct Prepared {
   std::string text;  // resolved case
   std::string hash;  // physics hash
   std::string dem_report, fluid_report;
+  bool forced = false;  // hard limits are warnings (--force)
 };
 
 /// Loads, applies the overrides, validates every section with its owner. Throws
@@ -126,6 +128,7 @@ Prepared prepare(const RunOptions& o) {
   if (o.end_time > 0.0) sets.push_back(fmt::format("run.end_time={:.17g}", o.end_time));
   if (o.threads > 0) sets.push_back(fmt::format("run.threads={}", o.threads));
   Prepared p;
+  p.forced = o.force;
   p.loaded = load_with_overrides(o.case_file, sets);
   p.settings = read_run_settings(p.loaded);
   p.text = resolved_text(p.loaded);
@@ -141,7 +144,9 @@ Prepared prepare(const RunOptions& o) {
   }
   const std::string bin = executable_dir();
   std::string failures;
-  if (capture({bin + "/bedsim-dem", "check", tmp.string()}, p.dem_report) != 0) {
+  std::vector<std::string> dem_check = {bin + "/bedsim-dem", "check", tmp.string()};
+  if (o.force) dem_check.push_back("--force");
+  if (capture(dem_check, p.dem_report) != 0) {
     failures += "bedsim-dem refuses the case:\n" + p.dem_report;
   }
   const std::vector<std::string> fluid_check = fluid_check_command(p.settings, bin, tmp.string());
@@ -225,6 +230,11 @@ class CoupledRun {
   void loop();
   void sync_point(const std::string& f2p_bytes, const pb::Envelope& f2p);
   void output(bool snapshot);
+  /// The fluid's diagnostics at an output (docs/stability.md, "Watches"): a non-finite value
+  /// stops the run; a residual, the continuity error or the Courant number past its limit is
+  /// warned, once per quantity.
+  void watch_fluid();
+  std::set<std::string> fluid_warned_;
   void checkpoint();
   void stop_children();
   void write_run_json(const std::string& status, const std::string& message);
@@ -433,7 +443,7 @@ void CoupledRun::start_children() {
   const fs::path ckpt = resume_ ? fs::path(read_text(dir_ / "checkpoints" / "latest")) : fs::path();
   const std::vector<std::string> dem =
       dem_command(p_.settings, bin, dir_.string(), endpoint, p_.hash,
-                  resume_ ? (dir_ / "checkpoints" / ckpt / "dem.state").string() : "");
+                  resume_ ? (dir_ / "checkpoints" / ckpt / "dem.state").string() : "", p_.forced);
   dem_.emplace("bedsim-dem", dem, (dir_ / "logs" / "dem.log").string());
   FluidLaunch launch = prepare_fluid(p_.settings, p_.loaded.directory, dir_, bin, endpoint, p_.hash,
                                      resume_ ? (dir_ / "checkpoints" / ckpt / "fluid").string() : "");
@@ -516,6 +526,45 @@ void CoupledRun::handshake() {
   if (fluid_process_) forward(pb::ROLE_FLUID, ack, pb::ROLE_DEM);
 }
 
+void CoupledRun::watch_fluid() {
+  const std::string who = fluid_ ? (*fluid_).name() : std::string("the fluid");
+  for (const auto& [key, value] : last_fluid_) {
+    if (!std::isfinite(value)) {
+      throw RunFailure(3, fmt::format("{} reported {} = {} at coupling step {} (t = {:.6g} s): the "
+                                      "gas solve has diverged (the checkpoints written before "
+                                      "are kept)",
+                                      who, key, value, state_.step, state_.time));
+    }
+  }
+  struct Watch {
+    const char* key;
+    double limit;
+    const char* meaning;
+  };
+  // Initial residuals of the step (bedsimFoam's stepDiagnostics.H): a converging transient
+  // starts each step from 1e-3 or less (the demo: U 6e-3, h 4e-3, p 9e-4, p_final 7e-4).
+  static const Watch watches[] = {
+      {"courant_max", 1.0, "the gas Courant number passed 1, where bedsimFoam's PISO loop loses "
+                           "accuracy and then stability: reduce coupling.dt_cfd (or "
+                           "dem.frozen_bed.dt_cfd)"},
+      {"residual_p_final", 0.1, "the last pressure corrector starts from a residual above 0.1: the "
+                                "gas is not converging within its step"},
+      {"residual_U", 0.5, "the momentum equation starts its step from a residual above 0.5: the "
+                          "gas velocity changes by its own size in one step"},
+      {"residual_h", 0.5, "the energy equation starts its step from a residual above 0.5"},
+      {"continuity_error", 1e-3, "the gas loses or gains more than 0.1 % of its mass per step"},
+  };
+  for (const Watch& w : watches) {
+    const auto it = last_fluid_.find(w.key);
+    if (it == last_fluid_.end() || !(it->second > w.limit) || fluid_warned_.count(w.key)) continue;
+    fluid_warned_.insert(w.key);
+    progress_.note("bedsim", fmt::format("WARNING: {} reports {} = {:.3g} (limit {}) at coupling "
+                                         "step {} (t = {:.6g} s): {}",
+                                         who, w.key, it->second, w.limit, state_.step, state_.time,
+                                         w.meaning));
+  }
+}
+
 void CoupledRun::output(bool snapshot) {
   phase_ = fmt::format("writing the outputs of step {}", state_.step);
   for (pb::Role r : {pb::ROLE_DEM, pb::ROLE_FLUID}) {
@@ -536,6 +585,7 @@ void CoupledRun::output(bool snapshot) {
     target.clear();
     for (const auto& [k, v] : ack.ack().diagnostics()) target[k] = v;
   }
+  watch_fluid();
   series_->add(state_.time, state_.step, last_dem_, last_fluid_);
   state_.series_rows = series_->rows();
   if (snapshot) ++state_.snapshot_index;
@@ -811,6 +861,11 @@ int run_command(const RunOptions& o) {
   write_text(dir / "case.toml", read_text(o.case_file));
   write_text(dir / "case.resolved.toml", p.text);
   write_text(dir / "case.dir", fs::absolute(p.loaded.directory).string());
+  if (o.force) {
+    write_text(dir / "case.forced",
+               "bedsim run --force: the hard limits of bedsim check are warnings in this run "
+               "(bedsim resume keeps them so)\n");
+  }
   return CoupledRun(std::move(p), dir, o.record, o.record_limit_mb, false).run();
 }
 
@@ -825,6 +880,7 @@ int resume_command(const std::string& run_dir, double end_time, int threads) {
   o.case_file = (dir / "case.resolved.toml").string();
   o.end_time = end_time;
   o.threads = threads;
+  o.force = fs::exists(dir / "case.forced");
   Prepared p;
   try {
     p = prepare(o);

@@ -27,7 +27,8 @@ struct RunOptions {
   int threads = 0;                // --threads (overrides run.threads) or 0
   std::string record;             // --record FILE or empty
   double record_limit_mb = 0.0;   // --record-limit: stop recording past this size (0: none)
-  bool force = false;             // --force: replace an existing run directory
+  bool force = false;             // --force: replace an existing run directory, and run a
+                                  // case beyond a hard limit (warned; docs/stability.md)
 };
 
 /// `bedsim run`: returns the process exit status (0 done, 2 bad input, 3 a peer failed,

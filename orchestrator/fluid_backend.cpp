@@ -119,7 +119,8 @@ FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
 
 std::vector<std::string> dem_command(const RunSettings& s, const std::string& bin,
                                      const std::string& run_dir, const std::string& endpoint,
-                                     const std::string& hash, const std::string& resume_state) {
+                                     const std::string& hash, const std::string& resume_state,
+                                     bool force_limits) {
   std::vector<std::string> dem = {bin + "/bedsim-dem", "serve",
                                   "--endpoint", endpoint,
                                   "--case", (fs::path(run_dir) / "case.resolved.toml").string(),
@@ -133,6 +134,7 @@ std::vector<std::string> dem_command(const RunSettings& s, const std::string& bi
     dem.push_back("--resume");
     dem.push_back(resume_state);
   }
+  if (force_limits) dem.push_back("--force-limits");
   return dem;
 }
 

@@ -34,10 +34,12 @@ FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
                           const std::string& resume_path);
 
 /// How bedsim starts bedsim-dem: `serve` on the run's resolved case (RUN/case.resolved.toml),
-/// output in the run directory. [in] resume_state: a checkpoint's dem.state, or empty.
+/// output in the run directory. [in] resume_state: a checkpoint's dem.state, or empty;
+/// force_limits: hard coupling limits at run start are warnings (`bedsim run --force`).
 std::vector<std::string> dem_command(const RunSettings& s, const std::string& bin,
                                      const std::string& run_dir, const std::string& endpoint,
-                                     const std::string& hash, const std::string& resume_state);
+                                     const std::string& hash, const std::string& resume_state,
+                                     bool force_limits = false);
 
 /// A private directory (0700) for the hub's ipc socket: RUN/.ipc when its path leaves room in
 /// the 107-byte limit of socket paths, else a fresh one under /tmp. Throws std::runtime_error.

@@ -2,7 +2,7 @@
 //
 //   bedsim run CASE [--fluid openfoam|builtin|prescribed|none] [--set KEY=VALUE]... [--out DIR]
 //                   [--end-time T] [--threads N] [--record FILE [--record-limit MB]] [--force]
-//   bedsim check CASE [--fluid ...] [--set KEY=VALUE]...
+//   bedsim check CASE [--fluid ...] [--set KEY=VALUE]... [--force]
 //   bedsim resume DIR [--end-time T] [--threads N]
 //   bedsim replay FILE --side dem|fluid [--tolerance T] [--set KEY=VALUE]... [--out DIR]
 //   bedsim replay FILE --list
@@ -38,10 +38,12 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--record-limit", run.record_limit_mb,
                       "Stop recording (the run goes on) before the file passes this many MB")
       ->check(CLI::NonNegativeNumber);
-  run_cmd->add_flag("--force", run.force, "Replace an existing run directory");
+  run_cmd->add_flag("--force", run.force,
+                    "Replace an existing run directory; run a case beyond a hard limit (warned)");
 
   CLI::App* check_cmd = app.add_subcommand("check", "Validate a case, print models and limits; run nothing");
   add_case_options(check_cmd);
+  check_cmd->add_flag("--force", run.force, "Report hard limits as a forced run would (warnings)");
 
   std::string resume_dir;
   double resume_end = -1.0;

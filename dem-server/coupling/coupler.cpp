@@ -127,9 +127,13 @@ void Coupler::deposit_voidage(const Engine& engine, ExchangeFields& out) const {
   }
   out.voidage.resize(cells);
   out.min_voidage = 1.0;
+  out.min_voidage_cell = 0;
   for (std::size_t c = 0; c < cells; ++c) {
     out.voidage[c] = 1.0 - solid[c] / mesh_.volumes[c];
-    out.min_voidage = std::min(out.min_voidage, out.voidage[c]);
+    if (out.voidage[c] < out.min_voidage) {
+      out.min_voidage = out.voidage[c];
+      out.min_voidage_cell = c;
+    }
   }
 }
 

@@ -40,6 +40,7 @@ struct ExchangeFields {
   std::vector<double> heat_coefficient;           // sum hA / V, W/(m^3 K)
   std::vector<double> heat_coefficient_temperature;  // sum hA T_p / V, W/m^3
   double min_voidage = 1.0;  // smallest cell voidage (1 - solid volume / cell volume)
+  std::size_t min_voidage_cell = 0;  // the cell that has it
   void resize(std::size_t cells);
 };
 

@@ -165,6 +165,28 @@ void Engine::update_temperature(std::size_t i, double dt) {
   p_.temperature[i] = T[N];
 }
 
+Engine::DeepestOverlap Engine::deepest_overlap() const {
+  DeepestOverlap d;
+  if (pair_touching_.size() != list_.pair_count()) return d;
+  const auto& second = list_.second();
+  for (std::size_t i = 0; i < size(); ++i) {
+    for (std::uint32_t p = list_.begin(i); p < list_.end(i); ++p) {
+      if (!pair_touching_[p]) continue;
+      const std::uint32_t j = second[p];
+      const double r = std::min(types_[p_.type[i]].equivalent_radius, types_[p_.type[j]].equivalent_radius);
+      const double ratio = pair_result_[p].overlap / r;
+      if (ratio > d.ratio) {
+        d.ratio = ratio;
+        d.overlap = pair_result_[p].overlap;
+        d.id_i = p_.id[i];
+        d.id_j = p_.id[j];
+        d.point = pair_result_[p].point;
+      }
+    }
+  }
+  return d;
+}
+
 std::vector<double> Engine::biot_by_material() const {
   std::vector<double> bi(materials_.size(), 0.0);
   for (std::size_t i = 0; i < size(); ++i) {
@@ -203,7 +225,6 @@ std::size_t Engine::add_particle(std::uint16_t type, const Vec3& x, const Quat& 
   fluid_.resize(i + 1);
   exchange_.reset(i + 1);
   wall_state_.resize((i + 1) * walls_.size());
-  wall_conductance_.resize((i + 1) * walls_.size(), 0.0);
   forces_ready_ = false;
   return i;
 }
@@ -497,8 +518,6 @@ void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double
       }
     }
   }
-  double& conductance = wall_conductance_[i * walls_.size() + w];
-  conductance = 0.0;
   if (!touching) {
     ws.touching = 0;
     ws.xi.setZero();
@@ -518,8 +537,9 @@ void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double
     const Material& mw = materials_[wall.material];
     const double R_c = contact_radius(heat.contact_radius, t.equivalent_radius, 0.0,
                                       mp.compliance() + mw.compliance(), f_n, cp.overlap);
-    conductance = conduction_factor(mp.conductivity, mw.conductivity) * R_c;
+    const double conductance = conduction_factor(mp.conductivity, mw.conductivity) * R_c;
     q_wall += conductance * (wall.temperature - p_.temperature[i]);
+    if (capture_wall_conductance_) frozen_wall_conductance_[i * walls_.size() + w] = conductance;
   }
 }
 
@@ -706,7 +726,6 @@ void Engine::load_state(const State& s) {
   pair_result_.assign(list_.pair_count(), PairResult{});
   pair_touching_.assign(list_.pair_count(), 0);
   wall_state_ = s.wall_state;
-  wall_conductance_.assign(wall_state_.size(), 0.0);
   fluid_ = s.fluid;
   exchange_ = s.exchange;
   if (s.shells_on.size() != materials_.size()) {
@@ -740,12 +759,16 @@ void Engine::freeze() {
   }
   // At rest a contact's force is its spring's alone (no damping): the network's conductances
   // are those of the bed's weight on it.
+  // The wall conductances are captured by this evaluation only (wall_contact), the pairs' from
+  // their results.
+  frozen_wall_conductance_.assign(wall_state_.size(), 0.0);
+  capture_wall_conductance_ = true;
   compute_forces(false);
+  capture_wall_conductance_ = false;
   frozen_pair_conductance_.assign(list_.pair_count(), 0.0);
   for (std::size_t p = 0; p < list_.pair_count(); ++p) {
     if (pair_touching_[p]) frozen_pair_conductance_[p] = pair_result_[p].conductance;
   }
-  frozen_wall_conductance_ = wall_conductance_;
   frozen_ = true;
   frozen_rates();
 }

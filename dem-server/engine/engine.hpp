@@ -189,6 +189,15 @@ class Engine {
   double gravitational_energy() const;
   double spring_energy() const;
   double max_speed() const;
+  /// The deepest particle-particle overlap of the last force evaluation relative to the
+  /// smaller equal-volume radius of the pair (a watch of the contact stiffness, docs/stability.md).
+  struct DeepestOverlap {
+    double ratio = 0.0;    // overlap / min(r_i, r_j), -
+    double overlap = 0.0;  // m
+    std::uint64_t id_i = 0, id_j = 0;
+    Vec3 point = Vec3::Zero();
+  };
+  DeepestOverlap deepest_overlap() const;
   /// Particles outside the domain box.
   std::size_t escaped() const;
   /// Thermal energy sum m c_p T, J (with shells: over the nodes' volumes).
@@ -276,7 +285,7 @@ class Engine {
   /// packed so that the particle pass reads one byte per pair, not a whole state).
   std::vector<std::uint8_t> pair_touching_;
   std::vector<WallState> wall_state_;  // size() x walls_.size()
-  std::vector<double> wall_conductance_;  // W/K of the last evaluation, size() x walls_.size()
+  bool capture_wall_conductance_ = false;  // freeze(): wall_contact fills frozen_wall_conductance_
 
   // Radial shells: per material on/off; per type the nodes' volume fractions and the faces'
   // conductance factors 4 pi r_f^2 / dr (m; times k gives W/K).

@@ -16,6 +16,7 @@
 #include "io/checkpoint.hpp"
 #include "io/observables.hpp"
 #include "io/snapshot.hpp"
+#include "server/dem_check.hpp"
 #include "server/exchange_message.hpp"
 
 namespace bedsim::dem {
@@ -78,6 +79,8 @@ class DemServer {
   void send_progress(const std::string& phase, double fraction, const std::string& message,
                      const std::map<std::string, double>& values);
   void watch_numerics() const;
+  /// A cell holding more solid than its volume (voidage <= 0) stops the run, naming the cell.
+  void watch_voidage() const;
   /// After a coupling step: freezes a bed at rest that the gas does not lift, or thaws one
   /// the gas lifts (case_.frozen_bed).
   void frozen_bed_control();
@@ -102,11 +105,21 @@ class DemServer {
   double thermal_start_ = 0.0;  // particles' thermal energy when the clock started, J
   int substeps_ = 1;
   std::uint64_t frozen_dem_steps_ = 1;  // DEM steps per coupling step once frozen
-  double frozen_since_ = -1.0;          // s when the bed last froze (-1: not frozen)
   double frozen_seconds_ = 0.0;         // simulated time spent frozen, s
   std::uint64_t thaws_ = 0;
   Clock::time_point last_frozen_report_{};  // the last "does not freeze yet" message
   std::unique_ptr<SnapshotWriter> snapshots_;
+  std::optional<CouplingScene> scene_;  // the case's gas, for the coupling limits at run start
+  double speed_bound_ = 1e300;          // m/s: faster is an unstable integration (speed_bound)
+  /// Throws when the fastest particle passes speed_bound_.
+  void watch_speed(double fastest) const;
+  /// The deepest contact overlap: warned once above 10 % of the smaller equal-volume radius,
+  /// the run stopped above 30 % (docs/stability.md, "Watches").
+  void watch_overlap();
+  bool overlap_warned_ = false;
+  /// The coupling limits on the mesh the fluid sent: warnings to the log and the hub; a hard
+  /// limit stops the run before it starts.
+  void check_coupling_limits(const FluidMesh& mesh);
 };
 
 int DemServer::run() {
@@ -186,6 +199,8 @@ void DemServer::read_case() {
   const toml::table root = config::load_case(opt_.case_file);
   auto consumed = std::make_shared<config::Consumed>();
   case_ = read_dem_case(root, opt_.case_file, consumed);
+  scene_ = coupling_scene_from_case(root);
+  speed_bound_ = speed_bound(case_, scene_);
   omp_set_num_threads(std::max(1, opt_.threads));
   engine_ = std::make_unique<Engine>(make_engine(case_));
   engine_->fluid().drag = case_.coupling.drag;
@@ -253,10 +268,34 @@ void DemServer::receive_mesh() {
         }
       }
     }
+    check_coupling_limits(mesh);
     coupler_ = std::make_unique<Coupler>(std::move(mesh), *engine_);
   }
   send_ack(in_.sequence(), cells_ > 0 ? fmt::format("mesh of {} cells accepted", cells_)
                                       : std::string("no fluid mesh: DEM only"));
+}
+
+void DemServer::check_coupling_limits(const FluidMesh& mesh) {
+  if (!scene_) return;
+  CouplingScene s = *scene_;
+  double v_min = 1e300;
+  for (double v : mesh.volumes) {
+    if (v > 0.0) v_min = std::min(v_min, v);
+  }
+  if (!(v_min < 1e300)) return;
+  s.min_cell_volume = v_min;
+  s.mesh_source = fmt::format("the fluid's mesh of {} cells", mesh.cell_count);
+  for (const LimitReport& l : coupling_limits(case_, s)) {
+    const std::string text = format_limit(l, opt_.force_limits);
+    if (!l.violated) {
+      spdlog::info("coupling limit {}", text);
+      continue;
+    }
+    const std::string msg = fmt::format("{} (key {}): {}", text, l.key, l.advice);
+    if (l.hard && !opt_.force_limits) throw ServerError(pb::Error::CODE_BAD_MESH, 2, msg);
+    spdlog::warn("{}", msg);
+    send_progress("warning", -1.0, msg, {{"value", l.value}, {"limit", l.limit}});
+  }
 }
 
 void DemServer::fresh_start() {
@@ -278,6 +317,7 @@ void DemServer::fresh_start() {
     coupler_->map(*engine_);
     fields_.resize(cells_);
     coupler_->deposit_voidage(*engine_, fields_);
+    watch_voidage();
   }
   pb::Envelope& env = envelope();
   pb::ParticleToFluid& p = *env.mutable_particle_to_fluid();
@@ -300,6 +340,7 @@ void DemServer::settle() {
   while (true) {
     engine_->step();
     const double v = engine_->max_speed();
+    watch_speed(v);
     calm = v < s.max_speed ? calm + dt : 0.0;
     if (calm >= s.hold_time) break;
     if (engine_->time() > s.max_time) {
@@ -331,8 +372,7 @@ void DemServer::resume() {
   engine_->load_state(state);
   step_ = static_cast<std::uint64_t>(extras.at("coupling_step"));
   thermal_start_ = extras.at("thermal_energy_start");
-  if (extras.count("frozen_since")) {
-    frozen_since_ = extras.at("frozen_since");
+  if (extras.count("frozen_seconds")) {
     frozen_seconds_ = extras.at("frozen_seconds");
     thaws_ = static_cast<std::uint64_t>(extras.at("thaws"));
   }
@@ -374,11 +414,13 @@ void DemServer::advance(const pb::FluidToParticle& gas) {
     for (int s = 0; s < substeps_; ++s) e.step();
   }
   watch_numerics();
+  if (!e.frozen()) watch_overlap();
   ++step_;
   if (coupler_) {
     coupler_->deposit_exchange(e, fields_);  // (resets the voidage too)
     if (!e.frozen()) coupler_->map(e);       // a frozen bed keeps its mapping
     coupler_->deposit_voidage(e, fields_);
+    watch_voidage();
   }
   frozen_bed_control();
   switch_to_shells();
@@ -412,7 +454,6 @@ void DemServer::frozen_bed_control() {
       return;
     }
     e.freeze();
-    frozen_since_ = e.time();
     const std::string msg = fmt::format(
         "the bed froze at t = {:.6g} s (fastest particle {:.3g} m/s, gas lift {:.3g} of the "
         "weight): heat only on its {} contacts, coupling step {} s",
@@ -423,7 +464,6 @@ void DemServer::frozen_bed_control() {
   }
   if (f.mode == FrozenBedSpec::Mode::Auto && lift > f.thaw_lift) {
     e.thaw();
-    frozen_since_ = -1.0;
     ++thaws_;
     const std::string msg = fmt::format(
         "the bed thawed at t = {:.6g} s: the gas lifts {:.3g} of its weight (thaw_lift {}); "
@@ -449,9 +489,29 @@ void DemServer::send_particle_to_fluid() {
   peer_->send(env, pb::ROLE_FLUID);
 }
 
+void DemServer::watch_speed(double fastest) const {
+  if (!(fastest > speed_bound_)) return;
+  const ParticleArrays& p = engine_->particles();
+  std::size_t worst = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.v[i].squaredNorm() > p.v[worst].squaredNorm()) worst = i;
+  }
+  throw ServerError(
+      pb::Error::CODE_NUMERICAL, 3,
+      fmt::format("particle {} moves at {:.4g} m/s at ({:.4g}, {:.4g}, {:.4g}) m after DEM step {} "
+                  "(t = {:.6g} s), beyond the energy bound {:.3g} m/s (3 x (insertion speed + free "
+                  "fall through the domain + gas speed) + 1 m/s: contacts only dissipate): the "
+                  "integration is unstable; dem.dt = {} s against the critical step bedsim check "
+                  "reports",
+                  p.id[worst], p.v[worst].norm(), p.x[worst].x(), p.x[worst].y(), p.x[worst].z(),
+                  engine_->step_count(), engine_->time(), speed_bound_, case_.settings.dt));
+}
+
 void DemServer::watch_numerics() const {
   const ParticleArrays& p = engine_->particles();
+  double fastest = 0.0;
   for (std::size_t i = 0; i < p.size(); ++i) {
+    fastest = std::max(fastest, p.v[i].squaredNorm());
     const char* what = nullptr;
     if (!p.x[i].allFinite()) what = "position";
     else if (!p.v[i].allFinite()) what = "velocity";
@@ -464,6 +524,48 @@ void DemServer::watch_numerics() const {
                                     what, p.id[i], engine_->step_count(), engine_->time()));
     }
   }
+  watch_speed(std::sqrt(fastest));
+}
+
+void DemServer::watch_overlap() {
+  const Engine::DeepestOverlap d = engine_->deepest_overlap();
+  if (!(d.ratio > 0.1)) return;
+  const std::string where = fmt::format(
+      "particles {} and {} overlap by {:.3g} m, {:.1f} % of the smaller equal-volume radius, at "
+      "({:.4g}, {:.4g}, {:.4g}) m after DEM step {} (t = {:.6g} s)",
+      d.id_i, d.id_j, d.overlap, 100.0 * d.ratio, d.point.x(), d.point.y(), d.point.z(),
+      engine_->step_count(), engine_->time());
+  if (d.ratio > 0.3) {
+    throw ServerError(pb::Error::CODE_NUMERICAL, 3,
+                      where + ": the particles interpenetrate (above 30 %), the contact no longer "
+                              "describes touching bodies; the spring is far too soft for the "
+                              "load (raise dem.particle_particle.k_n) or the integration is "
+                              "unstable");
+  }
+  if (overlap_warned_) return;
+  overlap_warned_ = true;
+  const std::string msg =
+      where + ": above 10 % the contact's geometry (normal, point, overlap of the super-ellipsoids) "
+              "stops standing for an elastic indentation; dem.particle_particle.k_n is soft for "
+              "the load (warned once)";
+  spdlog::warn("{}", msg);
+  send_progress("warning", -1.0, msg, {{"overlap_ratio", d.ratio}});
+}
+
+void DemServer::watch_voidage() const {
+  if (fields_.min_voidage > 0.0) return;
+  const std::size_t c = fields_.min_voidage_cell;
+  const FluidMesh& mesh = coupler_->mesh();
+  const Vec3& x = mesh.centres[c];
+  throw ServerError(
+      pb::Error::CODE_NUMERICAL, 3,
+      fmt::format("fluid cell {} (centre ({:.4g}, {:.4g}, {:.4g}) m, volume {:.3g} m^3) holds more "
+                  "solid than its volume after DEM step {} (t = {:.6g} s): voidage {:.4g}. The "
+                  "sub-particles are too large for the cells there (bedsim check reports the "
+                  "largest sub-particle against the smallest cell): more "
+                  "particles.<name>.subparticles or coarser cells",
+                  c, x.x(), x.y(), x.z(), mesh.volumes[c], engine_->step_count(), engine_->time(),
+                  fields_.min_voidage));
 }
 
 void DemServer::output(const pb::Control& c, std::uint64_t of_sequence) {
@@ -529,7 +631,6 @@ void DemServer::checkpoint(const pb::Control& c, std::uint64_t of_sequence) {
   engine_->save_state(state);
   const CheckpointExtras extras = {{"coupling_step", static_cast<double>(step_)},
                                    {"thermal_energy_start", thermal_start_},
-                                   {"frozen_since", frozen_since_},
                                    {"frozen_seconds", frozen_seconds_},
                                    {"thaws", static_cast<double>(thaws_)}};
   const std::string path = c.path() + "/dem.state";

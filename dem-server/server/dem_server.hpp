@@ -28,6 +28,7 @@ struct ServeOptions {
   int heartbeat_interval_ms = 1000;
   int heartbeat_timeout_ms = 10000;
   int step_timeout_ms = 600000;  // the longest wait for the next message
+  bool force_limits = false;     // hard coupling limits at run start are warnings
 };
 
 /// Runs the server until STOP (returns 0) or an error (returns a non-zero exit status after

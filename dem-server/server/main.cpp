@@ -67,6 +67,8 @@ int main(int argc, char** argv) {
   serve_cmd->add_option("--heartbeat-interval-ms", serve.heartbeat_interval_ms);
   serve_cmd->add_option("--heartbeat-timeout-ms", serve.heartbeat_timeout_ms);
   serve_cmd->add_option("--step-timeout-ms", serve.step_timeout_ms);
+  serve_cmd->add_flag("--force-limits", serve.force_limits,
+                      "Hard coupling limits at run start are warnings (bedsim run --force)");
 
   double a = 0, b = 0, c = 0, s1 = 2, s2 = 2;
   CLI::App* shape_cmd = app.add_subcommand("shape", "Print the properties of a super-ellipsoid (SI) as JSON");
@@ -81,6 +83,8 @@ int main(int argc, char** argv) {
   CLI::App* check_cmd = app.add_subcommand("check", "Validate the DEM sections of a case and report limits");
   check_cmd->add_option("case", check_case, "Case file")->required();
   check_cmd->add_flag("--json", check_json, "Machine-readable report");
+  bool check_force = false;
+  check_cmd->add_flag("--force", check_force, "Hard limits are warnings (bedsim run --force)");
 
   bool markdown = false;
   CLI::App* keys_cmd = app.add_subcommand("keys", "List the DEM's case keys");
@@ -103,6 +107,6 @@ int main(int argc, char** argv) {
     }
     return 0;
   }
-  if (*check_cmd) return bedsim::dem::check_command(check_case, check_json);
+  if (*check_cmd) return bedsim::dem::check_command(check_case, check_json, check_force);
   return bedsim::dem::serve(serve);
 }

@@ -2,6 +2,9 @@
 # child process on a case file in a scratch directory and plays the DEM over a real hub socket
 # (the DEM dummy of tests/fluid/foam_harness.hpp); one runs `bedsim run --fluid builtin` end to
 # end on the demo.
+if(NOT BEDSIM_INTEGRATION_TESTS)
+  return()
+endif()
 if(NOT TARGET bedsim_wire)
   return()
 endif()

@@ -6,37 +6,11 @@
 
 #include <gtest/gtest.h>
 
+#include "../support/csv.hpp"
 #include "builtin_harness.hpp"
 
 namespace bedsim::test {
 namespace {
-
-/// A CSV file with a header row, as columns of doubles (empty cells: NaN).
-struct Series {
-  std::map<std::string, std::vector<double>> columns;
-  std::size_t rows = 0;
-  bool has(const std::string& c) const { return columns.count(c) != 0; }
-  const std::vector<double>& operator[](const std::string& c) const { return columns.at(c); }
-};
-
-Series read_series(const fs::path& path) {
-  Series s;
-  std::istringstream in(read_file(path));
-  std::string line, cell;
-  std::vector<std::string> header;
-  if (!std::getline(in, line)) return s;
-  std::istringstream hs(line);
-  while (std::getline(hs, cell, ',')) header.push_back(cell);
-  while (std::getline(in, line)) {
-    std::istringstream ls(line);
-    for (const std::string& name : header) {
-      if (!std::getline(ls, cell, ',')) cell.clear();
-      s.columns[name].push_back(cell.empty() ? std::nan("") : std::strtod(cell.c_str(), nullptr));
-    }
-    ++s.rows;
-  }
-  return s;
-}
 
 TEST(BuiltinRun, DemoCompletesAndTheBedHeats) {
   // Scenario: the demo (150 steel cylinders settle, then 373 K gas at 2 m/s and a 373 K floor
@@ -54,7 +28,7 @@ TEST(BuiltinRun, DemoCompletesAndTheBedHeats) {
        "builtin", "--end-time", "0.05", "--set", "run.snapshot_interval=0.05"},
       scratch.path() / "log.bedsim", milliseconds(600000));
   ASSERT_EQ(r.code, 0) << r.output;
-  const Series s = read_series(run / "series.csv");
+  const Csv s = read_csv(run / "series.csv");
   ASSERT_GE(s.rows, 5u);
   ASSERT_TRUE(s.has("fluid_Q_particles")) << read_file(run / "series.csv");
   for (std::size_t i = 1; i < s.rows; ++i) {

@@ -1,3 +1,6 @@
+if(NOT BEDSIM_INTEGRATION_TESTS)
+  return()
+endif()
 bedsim_add_tests(integration integration bedsim_dem)
 target_include_directories(bedsim_integration_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 add_dependencies(bedsim_integration_tests bedsim bedsim-dem bedsim-fluid-prescribed)

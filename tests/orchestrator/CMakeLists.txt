@@ -1,3 +1,6 @@
+if(NOT BEDSIM_INTEGRATION_TESTS)
+  return()
+endif()
 bedsim_add_tests(orchestrator integration)
 target_include_directories(bedsim_orchestrator_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 # The tests run the programs: build them first.

@@ -62,6 +62,33 @@ TEST(BedsimRunOpenFoam, DemoCompletesAndTheBedHeats) {
   EXPECT_LT(share, 1.0) << run_json;
 }
 
+// Scenario: the demo with a coupling step of 1.5e-3 s (15 times its own) on its 5 mm OpenFOAM
+// cells: the gas Courant number (U / eps) dt / dx in the packed bed is 1.5, above the limit 1
+// of bedsimFoam's PISO loop (docs/stability.md). bedsim-dem says so at run start, on the mesh
+// bedsimFoam sent (the check cannot: the OpenFOAM mesh is not known before), naming the key;
+// the fluid's own courant_max passes 1 too (it is reported with each output) and bedsim warns
+// once, naming bedsimFoam, the quantity and the step.
+TEST(BedsimRunOpenFoam, CourantNumberAboveOneIsWarnedAtStartAndDuringTheRun) {
+  if (!have_openfoam()) GTEST_SKIP() << "bedsimFoam not built";
+  TempDir tmp;
+  const ProcessResult r = run_process({bin("bedsim"), "run", source("cases/demo/demo.toml"), "--out",
+                                       tmp.str("run"), "--fluid", "openfoam", "--set",
+                                       "coupling.dt_cfd=1.5e-3", "--set", "run.end_time=0.015",
+                                       "--set", "run.output_interval=3e-3", "--set",
+                                       "run.snapshot_interval=0"},
+                                      300);
+  EXPECT_NE(r.output.find("[WARNING] gas Courant number (U / eps) dt / dx in the packed bed, "
+                          "coupling step: 1.5"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("(key coupling.dt_cfd)"), std::string::npos) << r.output;
+  const std::string warned = "WARNING: bedsimFoam reports courant_max = ";
+  const std::size_t fluid = r.output.find(warned);
+  ASSERT_NE(fluid, std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find(warned, fluid + warned.size()), std::string::npos) << "warned once:\n"
+                                                                             << r.output;
+}
+
 // Scenario: an insertion region that reaches above the OpenFOAM mesh (the demo's mesh is
 // 60 mm tall; the region is raised to 70 mm) is refused at the handshake: bedsim exits
 // non-zero within the test's deadline (no hang) with a message that names the particles, the

@@ -178,17 +178,67 @@ TEST(BedsimRun, BadInputIsRefusedWithoutWritingAnything) {
   EXPECT_NE(missing.output.find("nope.toml"), std::string::npos) << missing.output;
 }
 
+// Scenario: a DEM step 2.5 times the critical one (docs/stability.md), forced past the check:
+// `bedsim check --force` tags the limit FORCED and passes (exit 0); `bedsim run --force` starts,
+// the first contacts blow up, and the energy watch stops the run within the pour (exit 3):
+// the message names bedsim-dem, the particle, its speed and the energy bound; the checkpoints
+// written before (every coupling step here) are kept, the last one named by `latest`, and the
+// run directory says it was forced (case.forced, which `bedsim resume` reads).
+TEST(BedsimRun, DemStepAboveTheCriticalOneIsCaughtByTheEnergyWatch) {
+  TempDir tmp;
+  write_file(tmp.path() / "case.toml", box_case(60, 0.3));
+  const std::vector<std::string> sets = {"--set", "dem.dt=5e-4", "--set", "coupling.dt_cfd=1e-3"};
+  std::vector<std::string> check = {bin("bedsim"), "check", tmp.str("case.toml"), "--force"};
+  check.insert(check.end(), sets.begin(), sets.end());
+  const ProcessResult c = run_process(check, 60);
+  EXPECT_EQ(c.exit_code, 0) << c.output;
+  EXPECT_NE(c.output.find("[FORCED] dem.dt against the critical step"), std::string::npos) << c.output;
+  std::vector<std::string> run = {bin("bedsim"), "run", tmp.str("case.toml"), "--out", tmp.str("run"),
+                                  "--force", "--set", "run.checkpoint_interval=1e-6"};
+  run.insert(run.end(), sets.begin(), sets.end());
+  const ProcessResult r = run_process(run, 120);
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_NE(r.output.find("bedsim-dem"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("beyond the energy bound"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("the integration is unstable"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(tmp.path() / "run" / "case.forced"));
+  const fs::path latest = tmp.path() / "run" / "checkpoints" / "latest";
+  ASSERT_TRUE(fs::exists(latest)) << r.output;
+  EXPECT_TRUE(fs::exists(tmp.path() / "run" / "checkpoints" / read_file(latest) / "dem.state"));
+}
+
+// Scenario: contacts far too soft for the load (k_n = 1 N/m: a pin's weight alone would press
+// 1.4 mm into its neighbour, 85 % of its equal-volume radius) pass every step limit of the
+// check (the contact time grows with softness) but not the overlap watch: the pour is stopped
+// once a pair interpenetrates past 30 % of the radius (exit 3), the message names bedsim-dem,
+// the particles, the overlap and the key to raise.
+TEST(BedsimRun, TooSoftContactsAreStoppedByTheOverlapWatch) {
+  TempDir tmp;
+  write_file(tmp.path() / "case.toml", box_case(60, 0.5));
+  const ProcessResult r = run_process({bin("bedsim"), "run", tmp.str("case.toml"), "--out",
+                                       tmp.str("run"), "--set", "dem.particle_particle.k_n=1",
+                                       "--set", "dem.particle_particle.k_t=0.3"},
+                                      120);
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_NE(r.output.find("bedsim-dem"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("of the smaller equal-volume radius"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("the particles interpenetrate"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("dem.particle_particle.k_n"), std::string::npos) << r.output;
+}
+
 // Scenario: run.step_timeout bounds a peer's silence, not its work. The demo's bed is made to
 // settle for several seconds of wall time (a stricter settle.max_speed and a longer hold) with
 // run.step_timeout = 3 s; bedsim-dem reports its settling every 2 s, and each report must
 // start the wait afresh: the run completes. The test counts the reports bedsim relayed, so it
-// knows the settling outlasted the time-out (at least 3 reports: 6 s).
+// knows the settling outlasted the time-out (at least 2 reports: 4 s; the hold of 0.3 s makes
+// the settling about 0.54 s of simulated time, 8-10 s of wall time here: a machine twice as
+// fast still gives the reports).
 TEST(BedsimRun, ProgressReportsKeepALongSettlingAlivePastTheStepTimeout) {
   TempDir tmp;
   const ProcessResult r = run_process(
       {bin("bedsim"), "run", source("cases/demo/demo.toml"), "--fluid", "none", "--end-time", "0.001",
        "--out", tmp.str("run"), "--set", "run.step_timeout=3", "--set", "settle.max_speed=0.005",
-       "--set", "settle.hold_time=0.1", "--set", "run.snapshot_interval=0"},
+       "--set", "settle.hold_time=0.3", "--set", "run.snapshot_interval=0"},
       300);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::size_t reports = 0;
@@ -196,7 +246,7 @@ TEST(BedsimRun, ProgressReportsKeepALongSettlingAlivePastTheStepTimeout) {
        at = r.output.find("settling: t =", at + 1)) {
     ++reports;
   }
-  EXPECT_GE(reports, 3u) << "the settling was too short to test the time-out:\n" << r.output;
+  EXPECT_GE(reports, 2u) << "the settling was too short to test the time-out:\n" << r.output;
 }
 
 // Scenario: a run directory that holds an earlier run is never overwritten without --force.

@@ -19,6 +19,8 @@
 #include <thread>
 #include <vector>
 
+#include "csv.hpp"
+
 namespace bedsim::test {
 
 struct ProcessResult {
@@ -107,34 +109,6 @@ inline std::string read_file(const std::filesystem::path& p) {
 inline void write_file(const std::filesystem::path& p, const std::string& text) {
   std::ofstream out(p, std::ios::binary | std::ios::trunc);
   out << text;
-}
-
-/// A CSV file with a header row, as columns of doubles (empty cells: NaN).
-struct Csv {
-  std::vector<std::string> header;
-  std::map<std::string, std::vector<double>> columns;
-  std::size_t rows = 0;
-  const std::vector<double>& operator[](const std::string& c) const { return columns.at(c); }
-  bool has(const std::string& c) const { return columns.count(c) != 0; }
-};
-
-inline Csv read_csv(const std::filesystem::path& p) {
-  Csv csv;
-  std::ifstream in(p);
-  std::string line;
-  if (!std::getline(in, line)) return csv;
-  std::stringstream hs(line);
-  std::string cell;
-  while (std::getline(hs, cell, ',')) csv.header.push_back(cell);
-  while (std::getline(in, line)) {
-    std::stringstream ls(line);
-    for (const std::string& h : csv.header) {
-      if (!std::getline(ls, cell, ',')) cell.clear();
-      csv.columns[h].push_back(cell.empty() ? std::nan("") : std::stod(cell));
-    }
-    ++csv.rows;
-  }
-  return csv;
 }
 
 }  // namespace bedsim::test

@@ -1,0 +1,311 @@
+// Methods pushed past their limits (io/limits.hpp, docs/stability.md): the failure is real, and
+// the limit bedsim checks predicts it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "coupling/coupler.hpp"
+#include "engine/engine.hpp"
+#include "io/limits.hpp"
+
+namespace bedsim::dem {
+namespace {
+
+Material light_material(double density) {
+  Material m;
+  m.name = "light";
+  m.density = density;
+  m.youngs_modulus = 1e9;
+  m.poisson_ratio = 0.3;
+  m.heat_capacity = 1500.0;
+  m.conductivity = 0.2;
+  return m;
+}
+
+DemSettings quiet_settings(double dt, const Vec3& lo, const Vec3& hi) {
+  DemSettings s;
+  s.dt = dt;
+  s.gravity = Vec3::Zero();
+  s.particle_particle.k_n = 1000.0;
+  s.particle_particle.k_t = 300.0;
+  s.particle_particle.restitution = 0.9;
+  s.particle_particle.friction = 0.3;
+  s.particle_particle.derive();
+  s.particle_wall = s.particle_particle;
+  s.domain_lo = lo;
+  s.domain_hi = hi;
+  s.heat.enabled = false;
+  return s;
+}
+
+/// A 0.1 mm sphere of 100 kg/m^3 moving at v0 through still air (1.2 kg/m^3, 1.8e-5 Pa s,
+/// voidage 1), drag only, in DEM steps of dt; returns the velocity along x after each step.
+std::vector<double> relax(double dt, double v0, int steps, double* beta_out = nullptr) {
+  const double r = 0.5e-4;
+  ParticleType t{Shape(ShapeParams{r, r, r, 2.0, 2.0})};
+  t.name = "dust";
+  Engine eng({light_material(100.0)}, {t}, {}, quiet_settings(dt, Vec3::Constant(-2e-3), Vec3::Constant(2e-3)));
+  eng.add_particle(0, Vec3::Zero(), Quat::Identity(), Vec3(v0, 0, 0), Vec3::Zero(), 300.0);
+  FluidForcing& f = eng.fluid();
+  f.active = true;
+  f.drag = true;
+  f.buoyancy = false;
+  f.resize(1);
+  f.velocity[0] = Vec3::Zero();
+  f.temperature[0] = 300.0;
+  f.density[0] = 1.2;
+  f.viscosity[0] = 1.8e-5;
+  f.conductivity[0] = 0.026;
+  f.heat_capacity[0] = 1005.0;
+  f.voidage[0] = 1.0;
+  std::vector<double> v;
+  for (int s = 0; s < steps; ++s) {
+    eng.step();
+    if (s == 0 && beta_out != nullptr) *beta_out = eng.particles().beta[0];
+    v.push_back(eng.particles().v[0].x());
+  }
+  return v;
+}
+
+// Scenario: the drag enters the particle velocity explicitly in each DEM step, so the slip is
+// multiplied by (1 - dt / tau_p) per step, tau_p = m / beta (docs/stability.md): a step of 2.2
+// tau_p makes it grow by about 1.2 per step with alternating sign (more than 20-fold in 19
+// steps), one of 1.8 tau_p lets it decay (below 5 % in 19 steps), and each step's ratio is
+// 1 - dt / tau_p within 5 % (beta varies a little with the slip's Reynolds number, < 0.1 here).
+TEST(Limits, ExplicitDragDivergesAboveTwiceTheResponseTime) {
+  const double v0 = 1e-4;
+  double beta = 0.0;
+  relax(1e-6, v0, 1, &beta);
+  const double m = 100.0 * 4.0 / 3.0 * M_PI * std::pow(0.5e-4, 3);
+  const double tau = m / beta;
+  // Stokes for the 0.1 mm sphere: beta = 3 pi mu d; Holzer-Sommerfeld adds 3 / sqrt(Re) to
+  // 24 / Re, a few % at Re ~ 1e-3.
+  EXPECT_NEAR(beta / (3.0 * M_PI * 1.8e-5 * 1e-4), 1.0, 0.05);
+  for (double a : {2.2, 1.8}) {
+    const std::vector<double> v = relax(a * tau, v0, 20);
+    for (std::size_t s = 1; s < v.size(); ++s) {
+      EXPECT_LT(v[s] * v[s - 1], 0.0) << "a = " << a << ", step " << s;  // the sign alternates
+      EXPECT_NEAR(std::abs(v[s] / v[s - 1]), a - 1.0, 0.05 * (a - 1.0)) << "a = " << a << ", step " << s;
+    }
+    if (a > 2.0) {
+      EXPECT_GT(std::abs(v.back() / v.front()), 20.0);
+    } else {
+      EXPECT_LT(std::abs(v.back() / v.front()), 0.05);
+    }
+  }
+}
+
+// Scenario: the overlap watch reads the deepest particle-particle overlap of the last force
+// evaluation relative to the smaller equal-volume radius: two steel spheres of 1 mm radius
+// placed 0.1 mm into each other (and a third clear of both) give 0.1 to 1e-9 after one step of
+// 1e-9 s (they move 1e-15 m), with the ids of the pair; apart, they give 0.
+TEST(Limits, DeepestOverlapIsTheSphereOverlapOverTheRadius) {
+  const double r = 1e-3;
+  ParticleType t{Shape(ShapeParams{r, r, r, 2.0, 2.0})};
+  t.name = "balls";
+  for (double delta : {1e-4, -1e-4}) {
+    Engine eng({light_material(7874.0)}, {t}, {},
+               quiet_settings(1e-9, Vec3::Constant(-0.01), Vec3::Constant(0.01)));
+    eng.add_particle(0, Vec3::Zero(), Quat::Identity(), Vec3::Zero(), Vec3::Zero(), 300.0);
+    eng.add_particle(0, Vec3(2 * r - delta, 0, 0), Quat::Identity(), Vec3::Zero(), Vec3::Zero(), 300.0);
+    eng.add_particle(0, Vec3(0, 5 * r, 0), Quat::Identity(), Vec3::Zero(), Vec3::Zero(), 300.0);
+    eng.step();
+    const Engine::DeepestOverlap d = eng.deepest_overlap();
+    if (delta > 0.0) {
+      EXPECT_NEAR(d.ratio, delta / r, 1e-9);
+      EXPECT_NEAR(d.overlap, delta, 1e-12);
+      EXPECT_EQ(std::min(d.id_i, d.id_j), eng.particles().id[0]);
+      EXPECT_EQ(std::max(d.id_i, d.id_j), eng.particles().id[1]);
+    } else {
+      EXPECT_EQ(d.ratio, 0.0);
+    }
+  }
+}
+
+/// A case of one particle type for the limits.
+DemCase one_type_case(const ShapeParams& shape, double density, int subparticles, double dt) {
+  DemCase c;
+  c.materials = {light_material(density)};
+  ParticleType t{Shape(shape)};
+  t.name = "pins";
+  t.subparticles = subparticles;
+  c.types.push_back(t);
+  c.settings = quiet_settings(dt, Vec3::Zero(), Vec3::Constant(0.012));
+  c.coupling.dt_cfd = dt;
+  return c;
+}
+
+const LimitReport* find(const std::vector<LimitReport>& limits, const std::string& starts) {
+  for (const LimitReport& l : limits) {
+    if (l.name.rfind(starts, 0) == 0) return &l;
+  }
+  return nullptr;
+}
+
+// Scenario: whatever the Reynolds number and voidage, the drag law gives beta >= 3 pi mu d
+// (Holzer-Sommerfeld's C_d >= 24 / Re for a sphere, eps^(1 - gamma) >= 1 for eps <= 1), so the
+// response time the check estimates is at most the Stokes time rho_p d^2 / (18 mu): a DEM step
+// of 2.5 Stokes times is refused by the hard limit, and one of 1/1000 of it passes it.
+TEST(Limits, CheckRefusesADemStepAboveTheExplicitDragLimit) {
+  const double d = 1e-4, rho_p = 100.0;
+  CouplingScene s;
+  s.backend = "prescribed";
+  s.velocity = 0.5;
+  s.temperature = 300.0;
+  const double mu = 7.21e-7 + 300.0 * (6.42e-8 + 300.0 * (-3.65e-11 + 300.0 * 1.61e-14));
+  const double tau_stokes = rho_p * d * d / (18.0 * mu);
+  for (double factor : {2.5, 1e-3}) {
+    const DemCase c = one_type_case(ShapeParams{d / 2, d / 2, d / 2, 2.0, 2.0}, rho_p, 1,
+                                    factor * tau_stokes);
+    const std::vector<LimitReport> limits = coupling_limits(c, s);
+    const LimitReport* l = find(limits, "dem.dt against the particle momentum response time");
+    ASSERT_NE(l, nullptr);
+    EXPECT_TRUE(l->hard);
+    EXPECT_EQ(l->key, "dem.dt");
+    EXPECT_LE(l->limit, 2.0 * tau_stokes);
+    EXPECT_EQ(l->violated, factor > 1.0) << "dt = " << factor << " Stokes times";
+  }
+}
+
+/// The box grid [0, 12 mm]^3 of 3 x 3 x 3 cubes of 4 mm as the DEM sees it.
+FluidMesh box_grid() {
+  FluidMesh m;
+  const int n = 3;
+  const double h = 4e-3;
+  m.cell_count = n * n * n;
+  for (int k = 0; k < n; ++k) {
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i < n; ++i) {
+        m.centres.emplace_back((i + 0.5) * h, (j + 0.5) * h, (k + 0.5) * h);
+        m.volumes.push_back(h * h * h);
+        m.lattice_cell.push_back(i + n * (j + n * k));
+      }
+    }
+  }
+  m.bounds_hi = Vec3::Constant(n * h);
+  m.lattice_spacing = Vec3::Constant(h);
+  m.lattice_dims = {n, n, n};
+  return m;
+}
+
+struct VoidageResult {
+  std::vector<double> voidage;
+  double min = 1.0;
+  double solid = 0.0;  // m^3 deposited
+};
+
+/// 72 of the paper's cylinders (2 x 6 mm, s1 = 20) side by side along z on a 2 mm square
+/// lattice, two layers (z in [0, 6] and [6, 12] mm), in the 4 mm cells: a packed bed whose
+/// particles are longer than the cells. Voidage with `sub` sub-particles per particle.
+VoidageResult packed_voidage(int sub) {
+  ParticleType t{Shape(ShapeParams{1e-3, 1e-3, 3e-3, 20.0, 2.0})};
+  t.name = "pins";
+  t.subparticles = sub;
+  Engine eng({light_material(700.0)}, {t}, {}, quiet_settings(1e-5, Vec3::Zero(), Vec3::Constant(0.012)));
+  for (int layer = 0; layer < 2; ++layer) {
+    for (int j = 0; j < 6; ++j) {
+      for (int i = 0; i < 6; ++i) {
+        eng.add_particle(0, Vec3((1 + 2 * i) * 1e-3, (1 + 2 * j) * 1e-3, (3 + 6 * layer) * 1e-3),
+                         Quat::Identity(), Vec3::Zero(), Vec3::Zero(), 300.0);
+      }
+    }
+  }
+  Coupler coupler(box_grid(), eng);
+  coupler.map(eng);
+  ExchangeFields f;
+  f.resize(coupler.mesh().cell_count);
+  coupler.deposit_voidage(eng, f);
+  VoidageResult r;
+  r.voidage = f.voidage;
+  r.min = f.min_voidage;
+  for (std::size_t c = 0; c < f.voidage.size(); ++c) r.solid += (1.0 - f.voidage[c]) * 64e-9;
+  return r;
+}
+
+// Scenario: whole-particle voidage (the centroid's cell takes all of it) breaks when particles
+// are longer than the cells: a layer of 6 mm cylinders in 4 mm cells puts four whole particles
+// (4 x 18.6 mm^3) into 64 mm^3 cells, voidage < 0 (what the run's voidage watch stops on);
+// with 6 sub-particles (1 mm slabs, on the cell faces) every cell's voidage is valid and within
+// 0.02 of the sharp cylinders' exact 1 - 4 pi (1 mm)^2 4 mm / 64 mm^3 = 0.2146 (the s1 = 20
+// ends are a little rounded: more void near z = 0, 6, 12 mm), and both methods deposit the
+// particles' whole volume (1e-12 relative). The check warns for both (V_sub / V_cell = 0.29
+// and 0.05, above the flicker limit 0.02) and refuses a whole particle larger than the cell
+// (2 mm cells: 18.6 > 8 mm^3) but not its 6 slabs (3.1 mm^3).
+TEST(Limits, SubParticleVoidageStaysValidWhereWholeParticleVoidageBreaks) {
+  const Shape pin(ShapeParams{1e-3, 1e-3, 3e-3, 20.0, 2.0});
+  const VoidageResult whole = packed_voidage(1), slabs = packed_voidage(6);
+  EXPECT_LT(whole.min, 0.0);
+  EXPECT_NEAR(whole.solid, 72 * pin.volume(), 1e-12 * 72 * pin.volume());
+  EXPECT_NEAR(slabs.solid, 72 * pin.volume(), 1e-12 * 72 * pin.volume());
+  const double exact = 1.0 - 4.0 * M_PI * 1e-6 * 4e-3 / 64e-9;
+  for (std::size_t c = 0; c < slabs.voidage.size(); ++c) {
+    EXPECT_GT(slabs.voidage[c], 0.0) << "cell " << c;
+    EXPECT_LE(slabs.voidage[c], 1.0) << "cell " << c;
+    EXPECT_NEAR(slabs.voidage[c], exact, 0.02) << "cell " << c;
+  }
+  CouplingScene s;
+  s.backend = "builtin";
+  s.velocity = 1.0;
+  s.temperature = 300.0;
+  s.min_cell_volume = 64e-9;
+  s.mesh_source = "the test's box grid";
+  for (double cell : {4e-3, 2e-3}) {
+    s.min_cell_volume = cell * cell * cell;
+    for (int sub : {1, 6}) {
+      const std::vector<LimitReport> limits =
+          coupling_limits(one_type_case(pin.params(), 700.0, sub, 1e-5), s);
+      const LimitReport* hard = find(limits, "largest sub-particle of 'pins'");
+      ASSERT_NE(hard, nullptr);
+      EXPECT_EQ(hard->key, "particles.pins.subparticles");
+      EXPECT_TRUE(hard->hard);
+      EXPECT_EQ(hard->violated, sub == 1 && cell < 3e-3) << sub << " sub-particles, cell " << cell;
+      const LimitReport* noise = find(limits, "voidage step of one sub-particle");
+      ASSERT_NE(noise, nullptr);
+      EXPECT_TRUE(noise->violated);
+      // The largest slab: the whole particle, or a middle slab, where the s1 = 20 cylinder is
+      // the sharp one to (1/3)^20.
+      const double largest = sub == 1 ? pin.volume() : M_PI * 1e-6 * 1e-3;
+      EXPECT_NEAR(noise->value, largest / s.min_cell_volume, 1e-6 * noise->value);
+    }
+  }
+}
+
+// Scenario: the gas lift the check estimates for a packed bed (the model's drag at voidage 0.4
+// over the weight less buoyancy) against the minimum fluidization velocity of Wen & Yu (Chem.
+// Eng. Prog. Symp. Ser. 62 (1966) 100: Re_mf = sqrt(33.7^2 + 0.0408 Ar) - 33.7, a correlation
+// of measured beds), for glass spheres (2500 kg/m^3) of 0.5 to 6 mm in air at 300 K (Re_mf 6
+// to 900). At U_mf the lift is 0.6 to 1.1: below 1 because the drag law of MODEL.md 5 falls
+// below Ergun's in a packed bed at moderate Re. At Re -> 0 and eps = 0.4 it is within 5 % of
+// Ergun (3 pi eps^-(gamma + 1) mu U d = 700 mu U d per particle with gamma = 3.7, against
+// 25 pi (1 - eps) / eps^3 = 736), but Di Felice's exponent (fitted to suspensions) drops to 3.05
+// near Re = 30, where Ergun's inertial term adds: measured 0.66 at Re_mf 7, 0.94 at 900 (issue
+// 6 found the same 20 % below Ergun at Re 280). The lift rises with U: below 0.6 at U_mf / 2, above 1 at 2 U_mf, so the check's
+// "stays fixed / fluidizes" brackets the correlation's U_mf within a factor 2.
+TEST(Limits, PackedBedLiftIsAboutOneAtTheWenYuMinimumFluidization) {
+  CouplingScene s;
+  s.backend = "builtin";
+  s.temperature = 300.0;
+  const double rho = 101325.0 * 0.0289647 / (8.314462618 * 300.0);
+  const double mu = 7.21e-7 + 300.0 * (6.42e-8 + 300.0 * (-3.65e-11 + 300.0 * 1.61e-14));
+  for (double d : {0.5e-3, 1e-3, 3e-3, 6e-3}) {
+    DemCase c = one_type_case(ShapeParams{d / 2, d / 2, d / 2, 2.0, 2.0}, 2500.0, 1, 1e-5);
+    c.settings.gravity = Vec3(0, 0, -9.81);
+    const double Ar = d * d * d * rho * (2500.0 - rho) * 9.81 / (mu * mu);
+    const double U_mf = (std::sqrt(33.7 * 33.7 + 0.0408 * Ar) - 33.7) * mu / (rho * d);
+    s.velocity = U_mf;
+    const double at_mf = packed_lift_ratio(c, c.types[0], s);
+    std::printf("d = %.1f mm: U_mf = %.3f m/s (Re_mf %.0f), lift at U_mf %.3f\n", 1e3 * d, U_mf,
+                rho * U_mf * d / mu, at_mf);
+    EXPECT_GT(at_mf, 0.6) << "d = " << d;
+    EXPECT_LT(at_mf, 1.1) << "d = " << d;
+    s.velocity = 0.5 * U_mf;
+    const double half = packed_lift_ratio(c, c.types[0], s);
+    EXPECT_LT(half, 0.6) << "d = " << d;
+    EXPECT_LT(half, at_mf) << "d = " << d;
+    s.velocity = 2.0 * U_mf;
+    EXPECT_GT(packed_lift_ratio(c, c.types[0], s), 1.0) << "d = " << d;
+  }
+}
+
+}  // namespace
+}  // namespace bedsim::dem
