@@ -249,17 +249,13 @@ void Engine::step() {
 
   // 1. Half kick and drift (velocity Verlet); note whether the Verlet list is still valid.
   const bool exchange = fluid_.active;
+  const bool implicit_drag = exchange && settings_.drag_scheme == DragScheme::SemiImplicit;
   const bool list_valid = list_.built_for(n);
   int moved = list_valid ? 0 : 1;
 #pragma omp parallel for schedule(static) reduction(| : moved) if (parallel)
   for (std::size_t i = 0; i < n; ++i) {
     const ParticleType& t = types_[p_.type[i]];
-    half_kick(p_.v[i], p_.L[i], p_.F[i], p_.T[i], t.inv_mass, hdt);
-    if (exchange) {
-      exchange_.beta[i] += hdt * p_.beta[i];
-      exchange_.beta_v[i] += hdt * p_.beta_v[i];
-      exchange_.buoyancy[i] += hdt * p_.buoyancy[i];
-    }
+    kick(i, t.inv_mass, hdt, exchange, implicit_drag);
     const Quat q_start = p_.q[i];
     p_.omega[i] = drift(p_.x[i], p_.q[i], p_.v[i], p_.L[i], t.inv_inertia, dt);
     p_.R[i] = p_.q[i].toRotationMatrix();
@@ -283,17 +279,33 @@ void Engine::step() {
 #pragma omp parallel for schedule(static) if (parallel)
   for (std::size_t i = 0; i < n; ++i) {
     const ParticleType& t = types_[p_.type[i]];
-    half_kick(p_.v[i], p_.L[i], p_.F[i], p_.T[i], t.inv_mass, hdt);
+    kick(i, t.inv_mass, hdt, exchange, implicit_drag);
     p_.omega[i] = p_.R[i] * t.inv_inertia.cwiseProduct(p_.R[i].transpose() * p_.L[i]);
-    if (exchange) {
-      exchange_.beta[i] += hdt * p_.beta[i];
-      exchange_.beta_v[i] += hdt * p_.beta_v[i];
-      exchange_.buoyancy[i] += hdt * p_.buoyancy[i];
-    }
     if (heat) advance_heat(i, dt, exchange);
   }
   if (exchange) exchange_.elapsed += dt;
   counters_.seconds_integration += omp_get_wtime() - t1;
+}
+
+void Engine::kick(std::size_t i, double inv_mass, double hdt, bool exchange, bool implicit_drag) {
+  if (implicit_drag) {
+    // F holds beta (u - v_e) with v_e the velocity of the force evaluation, and beta_v =
+    // beta v_e: the drag on the kicked velocity instead, beta (u - v'), gives
+    // v' = (v + h/m (F + beta v_e)) / (1 + h beta / m); the gas is owed h beta v'.
+    const double beta = p_.beta[i];
+    p_.v[i] = (p_.v[i] + (hdt * inv_mass) * (p_.F[i] + p_.beta_v[i])) / (1.0 + hdt * inv_mass * beta);
+    p_.L[i] += hdt * p_.T[i];
+    exchange_.beta[i] += hdt * beta;
+    exchange_.beta_v[i] += (hdt * beta) * p_.v[i];
+    exchange_.buoyancy[i] += hdt * p_.buoyancy[i];
+    return;
+  }
+  half_kick(p_.v[i], p_.L[i], p_.F[i], p_.T[i], inv_mass, hdt);
+  if (exchange) {
+    exchange_.beta[i] += hdt * p_.beta[i];
+    exchange_.beta_v[i] += hdt * p_.beta_v[i];
+    exchange_.buoyancy[i] += hdt * p_.buoyancy[i];
+  }
 }
 
 void Engine::compute_forces(bool rebuild) {

@@ -249,6 +249,9 @@ class Engine {
   };
 
   void compute_forces(bool rebuild);
+  /// A half kick of particle i (velocity Verlet) and its share of the exchange with the gas;
+  /// implicit_drag: the drag on the kicked velocity (DragScheme::SemiImplicit).
+  void kick(std::size_t i, double inv_mass, double hdt, bool exchange, bool implicit_drag);
   void pair_pass();
   void particle_pass();
   void rebuild_list();

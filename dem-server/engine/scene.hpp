@@ -85,6 +85,11 @@ struct HeatSettings {
   bool convection = true;
 };
 
+/// How the drag enters the particle velocity update (docs/stability.md): explicitly, with the
+/// drag of the force evaluation (stable for dt < 2 m / beta), or semi-implicitly, on the kicked
+/// velocity itself (stable at any step; exact momentum balance with the gas either way).
+enum class DragScheme : unsigned char { Explicit, SemiImplicit };
+
 struct DemSettings {
   double dt = 1e-5;                       // s
   Vec3 gravity = Vec3(0.0, 0.0, -9.81);   // m/s^2
@@ -95,6 +100,7 @@ struct DemSettings {
   Vec3 domain_hi = Vec3::Zero();
   NarrowPhaseOptions narrow_phase;
   HeatSettings heat;
+  DragScheme drag_scheme = DragScheme::Explicit;
 };
 
 }  // namespace bedsim::dem

@@ -103,6 +103,9 @@ const std::vector<KeySpec>& dem_keys() {
       {"coupling.buoyancy", "bool", "-", "true", "Buoyancy -V_p rho g"},
       {"coupling.drag_area", "string", "-", "\"projected\"",
        "Drag reference area: \"projected\" (the paper) or \"equivalent-sphere\" (Holzer-Sommerfeld)"},
+      {"coupling.drag_scheme", "string", "-", "\"explicit\"",
+       "The drag in the particle velocity update: \"explicit\" (stable below dem.dt = 2 m / beta) or "
+       "\"semi-implicit\" (stable at any step; docs/stability.md)"},
       {"settle", "table", "-", "disabled", "Pouring: stop the settling phase when the bed is at rest"},
       {"settle.enabled", "bool", "-", "false", "Run a settling phase before the timed run"},
       {"settle.max_speed", "number", "m/s", "0.01", "Settled when every particle is slower than this"},
@@ -332,6 +335,10 @@ DemCase read_dem_case(const toml::table& root, const std::string& file,
       cp.choice("drag_area", "projected", {"projected", "equivalent-sphere"}) == "projected"
           ? DragReferenceArea::Projected
           : DragReferenceArea::EquivalentSphere;
+  c.settings.drag_scheme =
+      cp.choice("drag_scheme", "explicit", {"explicit", "semi-implicit"}) == "explicit"
+          ? DragScheme::Explicit
+          : DragScheme::SemiImplicit;
 
   // Settling.
   const Reader settle = top.table("settle");

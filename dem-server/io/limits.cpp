@@ -309,10 +309,11 @@ std::vector<LimitReport> coupling_limits(const DemCase& c, const CouplingScene& 
 
   if (c.coupling.drag && tau_min < 1e300) {
     const double dt = c.settings.dt;
+    const bool explicit_drag = c.settings.drag_scheme == DragScheme::Explicit;
     LimitReport hard;
     hard.name = fmt::format(
-        "dem.dt against the particle momentum response time (explicit drag, particles '{}')",
-        tau_type);
+        "dem.dt against the particle momentum response time ({} drag, particles '{}')",
+        explicit_drag ? "explicit" : "semi-implicit", tau_type);
     hard.key = "dem.dt";
     hard.value = dt;
     hard.limit = 2.0 * tau_min;
@@ -322,9 +323,16 @@ std::vector<LimitReport> coupling_limits(const DemCase& c, const CouplingScene& 
     hard.advice = fmt::format(
         "the drag beta (u - v) enters the particle velocity explicitly in each DEM step, which "
         "multiplies the slip by (1 - dt / tau_p) per step: unstable above 2 tau_p; tau_p = m / "
-        "beta = {:.3g} s for {}; reduce dem.dt below {:.3g} s",
+        "beta = {:.3g} s for {}; reduce dem.dt below {:.3g} s, or coupling.drag_scheme = "
+        "\"semi-implicit\"",
         tau_min, stream, 0.2 * tau_min);
-    out.push_back(hard);
+    if (explicit_drag) {
+      out.push_back(hard);
+    } else {
+      note(fmt::format("semi-implicit drag (coupling.drag_scheme): stable at any dem.dt; the "
+                       "explicit one would need dem.dt < 2 tau_p = {:.3g} s",
+                       2.0 * tau_min));
+    }
     LimitReport steps;
     steps.name = fmt::format("DEM steps per particle response time (particles '{}')", tau_type);
     steps.key = "dem.dt";

@@ -40,11 +40,16 @@ DemSettings quiet_settings(double dt, const Vec3& lo, const Vec3& hi) {
 
 /// A 0.1 mm sphere of 100 kg/m^3 moving at v0 through still air (1.2 kg/m^3, 1.8e-5 Pa s,
 /// voidage 1), drag only, in DEM steps of dt; returns the velocity along x after each step.
-std::vector<double> relax(double dt, double v0, int steps, double* beta_out = nullptr) {
+/// (with `scheme`; `momentum_error`: |m (v_end - v0) - (int beta (u - v) dt)| / (m max |v|),
+/// the particle's momentum change against what the exchange with the gas recorded).
+std::vector<double> relax(double dt, double v0, int steps, double* beta_out = nullptr,
+                          DragScheme scheme = DragScheme::Explicit, double* momentum_error = nullptr) {
   const double r = 0.5e-4;
   ParticleType t{Shape(ShapeParams{r, r, r, 2.0, 2.0})};
   t.name = "dust";
-  Engine eng({light_material(100.0)}, {t}, {}, quiet_settings(dt, Vec3::Constant(-2e-3), Vec3::Constant(2e-3)));
+  DemSettings settings = quiet_settings(dt, Vec3::Constant(-2e-3), Vec3::Constant(2e-3));
+  settings.drag_scheme = scheme;
+  Engine eng({light_material(100.0)}, {t}, {}, settings);
   eng.add_particle(0, Vec3::Zero(), Quat::Identity(), Vec3(v0, 0, 0), Vec3::Zero(), 300.0);
   FluidForcing& f = eng.fluid();
   f.active = true;
@@ -63,6 +68,13 @@ std::vector<double> relax(double dt, double v0, int steps, double* beta_out = nu
     eng.step();
     if (s == 0 && beta_out != nullptr) *beta_out = eng.particles().beta[0];
     v.push_back(eng.particles().v[0].x());
+  }
+  if (momentum_error != nullptr) {
+    // Still gas (u = 0): the particle gains int beta (u - v) dt = -int beta v dt.
+    const double m = eng.types()[0].mass;
+    double largest = v0;
+    for (double x : v) largest = std::max(largest, std::abs(x));
+    *momentum_error = std::abs(m * (v.back() - v0) + eng.exchange().beta_v[0].x()) / (m * largest);
   }
   return v;
 }
@@ -122,6 +134,39 @@ TEST(Limits, DeepestOverlapIsTheSphereOverlapOverTheRadius) {
   }
 }
 
+// Scenario: the same particle with coupling.drag_scheme = "semi-implicit": the drag acts on the
+// kicked velocity, so each half kick divides the slip by 1 + dt / (2 tau_p) and a step by its
+// square (against exp(-dt / tau_p) exactly): at 2.2 and 10 tau_p, where the explicit scheme
+// diverges, the slip decays without changing sign, each step's ratio 1 / (1 + a/2)^2 within
+// 5 %; at 0.01 tau_p both schemes follow exp(-t / tau_p). Either way the
+// particle's momentum change is what the exchange with the gas recorded, to 1e-12 of m max |v|
+// (what the gas receives is its opposite: conservation across the coupling).
+TEST(Limits, SemiImplicitDragIsStableWhereTheExplicitOneDiverges) {
+  const double v0 = 1e-4;
+  double beta = 0.0;
+  relax(1e-6, v0, 1, &beta);
+  const double tau = 100.0 * 4.0 / 3.0 * M_PI * std::pow(0.5e-4, 3) / beta;
+  for (double a : {2.2, 10.0}) {
+    double error = 1.0;
+    const std::vector<double> v = relax(a * tau, v0, 20, nullptr, DragScheme::SemiImplicit, &error);
+    for (std::size_t s = 1; s < v.size(); ++s) {
+      EXPECT_GT(v[s], 0.0) << "a = " << a << ", step " << s;
+      const double expected = 1.0 / ((1.0 + 0.5 * a) * (1.0 + 0.5 * a));
+      EXPECT_NEAR(v[s] / v[s - 1], expected, 0.05 * expected) << "a = " << a << ", step " << s;
+    }
+    EXPECT_LT(error, 1e-12) << "a = " << a;
+    double explicit_error = 1.0;
+    relax(a * tau, v0, 5, nullptr, DragScheme::Explicit, &explicit_error);
+    EXPECT_LT(explicit_error, 1e-12) << "a = " << a;
+  }
+  // Both first order in dt / tau_p: 200 steps of 0.01 tau_p end within 1.5e-3 v0 of exp(-2)
+  // (semi-implicit 1.005^-400 = 0.1360, explicit 0.995^2 0.99^199 = 0.1340, exact 0.1353).
+  const std::vector<double> semi = relax(0.01 * tau, v0, 200, nullptr, DragScheme::SemiImplicit);
+  const std::vector<double> expl = relax(0.01 * tau, v0, 200);
+  EXPECT_NEAR(semi.back(), v0 * std::exp(-2.0), 1.5e-3 * v0);
+  EXPECT_NEAR(expl.back(), v0 * std::exp(-2.0), 1.5e-3 * v0);
+}
+
 /// A case of one particle type for the limits.
 DemCase one_type_case(const ShapeParams& shape, double density, int subparticles, double dt) {
   DemCase c;
@@ -164,6 +209,11 @@ TEST(Limits, CheckRefusesADemStepAboveTheExplicitDragLimit) {
     EXPECT_EQ(l->key, "dem.dt");
     EXPECT_LE(l->limit, 2.0 * tau_stokes);
     EXPECT_EQ(l->violated, factor > 1.0) << "dt = " << factor << " Stokes times";
+    // With the semi-implicit drag the limit does not apply: no hard limit on it.
+    DemCase semi = c;
+    semi.settings.drag_scheme = DragScheme::SemiImplicit;
+    EXPECT_EQ(find(coupling_limits(semi, s), "dem.dt against the particle momentum response time"),
+              nullptr);
   }
 }
 
