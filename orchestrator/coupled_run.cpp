@@ -235,6 +235,9 @@ class CoupledRun {
   /// warned, once per quantity.
   void watch_fluid();
   std::set<std::string> fluid_warned_;
+  /// Whether a checkpoint can be cut: from the DEM's first ParticleToFluid on (or a resume).
+  /// Before (insertion, settling), an interrupt stops the run at once: there is nothing to save.
+  bool cut_possible_ = false;
   void checkpoint();
   void stop_children();
   void write_run_json(const std::string& status, const std::string& message);
@@ -373,6 +376,12 @@ const pb::Envelope& CoupledRun::await(pb::Role from, pb::Envelope::PayloadCase e
     } catch (const wire::WireError& e) {
       if (e.kind() == wire::ErrorKind::Timeout) {
         check_children();
+        if (g_interrupt != 0 && !cut_possible_) {
+          throw RunFailure(130, fmt::format("interrupted by signal {} while {}, before the first "
+                                            "coupling step: there is nothing to checkpoint yet "
+                                            "(run the case again to start over)",
+                                            g_interrupt.load(), phase_));
+        }
         if (Clock::now() > deadline) {
           throw RunFailure(3, fmt::format("no message from {} for {} s (run.step_timeout): it is "
                                           "stuck or stopped; see {}",
@@ -654,10 +663,12 @@ void CoupledRun::loop() {
     forward(pb::ROLE_DEM, held_f2p_, pb::ROLE_FLUID);
   }
   bool dem_timed = resume_;  // a wait that began with a FluidToParticle forwarded
+  cut_possible_ = resume_;
   while (true) {
     phase_ = fmt::format("waiting for the DEM's step {} (t = {:.6g} s)", state_.step + (resume_ || state_.step ? 1 : 0), state_.time);
     const auto dem_start = Clock::now();
     await(pb::ROLE_DEM, pb::Envelope::kParticleToFluid, &bytes);
+    cut_possible_ = true;
     if (dem_timed) {
       dem_seconds_ += std::chrono::duration<double>(Clock::now() - dem_start).count();
       ++timed_steps_;

@@ -250,10 +250,8 @@ std::vector<LimitReport> coupling_limits(const DemCase& c, const CouplingScene& 
     if (notes != nullptr) notes->push_back(text);
   };
   const double T = s.temperature;
-  const double rho = fluid::ideal_gas_density(s.pressure, T);
-  const double mu = fluid::air_viscosity(T);
-  const double k_f = fluid::air_conductivity(T);
-  const double Pr = mu * fluid::air_heat_capacity(T) / k_f;
+  const Air air(s);
+  const double rho = air.rho, mu = air.mu, k_f = air.k, Pr = air.Pr;
   // The densest state: particles at rest in a packed bed, the gas at U / eps between them.
   const double eps = kPackedVoidage;
   const double slip = s.velocity / eps;

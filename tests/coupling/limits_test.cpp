@@ -324,13 +324,15 @@ TEST(Limits, SubParticleVoidageStaysValidWhereWholeParticleVoidageBreaks) {
 // over the weight less buoyancy) against the minimum fluidization velocity of Wen & Yu (Chem.
 // Eng. Prog. Symp. Ser. 62 (1966) 100: Re_mf = sqrt(33.7^2 + 0.0408 Ar) - 33.7, a correlation
 // of measured beds), for glass spheres (2500 kg/m^3) of 0.5 to 6 mm in air at 300 K (Re_mf 6
-// to 900). At U_mf the lift is 0.6 to 1.1: below 1 because the drag law of MODEL.md 5 falls
-// below Ergun's in a packed bed at moderate Re. At Re -> 0 and eps = 0.4 it is within 5 % of
+// to 900). The check says "stays fixed" below a lift of 1 and "fluidizes" above: asserted is
+// that this is right outside a factor 2 of the correlation's U_mf (lift < 1 at U_mf / 2, > 1 at
+// 2 U_mf, rising with U) and that the lift at U_mf is within a factor 2 of 1. Measured there:
+// 0.66 to 0.94, below 1 because the drag law of MODEL.md 5 falls below Ergun's in a packed bed
+// at moderate Re. At Re -> 0 and eps = 0.4 it is within 5 % of
 // Ergun (3 pi eps^-(gamma + 1) mu U d = 700 mu U d per particle with gamma = 3.7, against
 // 25 pi (1 - eps) / eps^3 = 736), but Di Felice's exponent (fitted to suspensions) drops to 3.05
 // near Re = 30, where Ergun's inertial term adds: measured 0.66 at Re_mf 7, 0.94 at 900 (issue
-// 6 found the same 20 % below Ergun at Re 280). The lift rises with U: below 0.6 at U_mf / 2, above 1 at 2 U_mf, so the check's
-// "stays fixed / fluidizes" brackets the correlation's U_mf within a factor 2.
+// 6 found the same 20 % below Ergun at Re 280).
 TEST(Limits, PackedBedLiftIsAboutOneAtTheWenYuMinimumFluidization) {
   CouplingScene s;
   s.backend = "builtin";
@@ -346,11 +348,11 @@ TEST(Limits, PackedBedLiftIsAboutOneAtTheWenYuMinimumFluidization) {
     const double at_mf = packed_lift_ratio(c, c.types[0], s);
     std::printf("d = %.1f mm: U_mf = %.3f m/s (Re_mf %.0f), lift at U_mf %.3f\n", 1e3 * d, U_mf,
                 rho * U_mf * d / mu, at_mf);
-    EXPECT_GT(at_mf, 0.6) << "d = " << d;
-    EXPECT_LT(at_mf, 1.1) << "d = " << d;
+    EXPECT_GT(at_mf, 0.5) << "d = " << d;
+    EXPECT_LT(at_mf, 2.0) << "d = " << d;
     s.velocity = 0.5 * U_mf;
     const double half = packed_lift_ratio(c, c.types[0], s);
-    EXPECT_LT(half, 0.6) << "d = " << d;
+    EXPECT_LT(half, 1.0) << "d = " << d;
     EXPECT_LT(half, at_mf) << "d = " << d;
     s.velocity = 2.0 * U_mf;
     EXPECT_GT(packed_lift_ratio(c, c.types[0], s), 1.0) << "d = " << d;

@@ -226,6 +226,72 @@ TEST(BedsimRun, TooSoftContactsAreStoppedByTheOverlapWatch) {
   EXPECT_NE(r.output.find("dem.particle_particle.k_n"), std::string::npos) << r.output;
 }
 
+// Scenario: the voidage watch (docs/stability.md). 150 of the paper's 6 mm cylinders poured
+// into the 20 mm box under a prescribed gas on 4 mm cells: with whole-particle voidage (one
+// sub-particle: 18.6 mm^3 in 64 mm^3 cells, which the check lets pass, V_sub / V_cell = 0.29 <
+// 1) the packing bunches centroids until a cell holds more solid than its volume, and
+// bedsim-dem stops the run (exit 3) naming the cell, its centre and the voidage; with 6 slabs
+// the same pour runs through (every cell's voidage stays in (0, 1]: bedsim-fluid-prescribed
+// would refuse it otherwise).
+TEST(BedsimRun, OverfullCellIsStoppedByTheVoidageWatchAndSlabsAvoidIt) {
+  TempDir tmp;
+  write_file(tmp.path() / "case.toml",
+             box_case(150, 0.12,
+                      "\n[fluid]\nbackend = \"prescribed\"\n[fluid.prescribed]\nlo = [0.0, 0.0, 0.0]\n"
+                      "hi = [0.02, 0.02, 0.08]\ncells = [5, 5, 20]\nvelocity = [0.0, 0.0, 0.1]\n"
+                      "temperature = 300.0\n"));
+  for (int sub : {1, 6}) {
+    const std::string out = tmp.str("run" + std::to_string(sub));
+    const ProcessResult r = run_process({bin("bedsim"), "run", tmp.str("case.toml"), "--out", out,
+                                         "--set", "particles.pins.subparticles=" + std::to_string(sub),
+                                         "--set", "run.snapshot_interval=0"},
+                                        300);
+    if (sub == 1) {
+      EXPECT_EQ(r.exit_code, 3) << r.output;
+      EXPECT_NE(r.output.find("bedsim-dem"), std::string::npos) << r.output;
+      EXPECT_NE(r.output.find("holds more solid than its volume"), std::string::npos) << r.output;
+      EXPECT_NE(r.output.find("fluid cell "), std::string::npos) << r.output;
+      EXPECT_NE(r.output.find("voidage -"), std::string::npos) << r.output;
+    } else {
+      EXPECT_EQ(r.exit_code, 0) << r.output;
+    }
+  }
+}
+
+// Scenario: Ctrl-C during the settling (the demo made to settle for several seconds, as below).
+// Before the first coupling step there is no state to checkpoint, so the first SIGINT stops
+// the run at once (it used to wait for the settling to end, minutes on the fixed bed, and a
+// user saw nothing happen): exit status 130 within 3 s of the signal, a message that says what
+// was interrupted and that there is nothing to resume, run.json "interrupted", and no
+// bedsim-dem left running.
+TEST(BedsimRun, InterruptDuringTheSettlingStopsAtOnce) {
+  TempDir tmp;
+  ProcessResult r;
+  std::thread runner([&] {
+    r = run_process({bin("bedsim"), "run", source("cases/demo/demo.toml"), "--fluid", "none",
+                     "--end-time", "0.001", "--out", tmp.str("run"), "--set",
+                     "settle.max_speed=0.005", "--set", "settle.hold_time=0.3"},
+                    120);
+  });
+  const std::string needle = "bedsim run " + source("cases/demo/demo.toml");
+  std::vector<pid_t> hub;
+  for (int i = 0; i < 300 && hub.empty(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    hub = pids_of(needle);
+  }
+  ASSERT_EQ(hub.size(), 1u);
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // inserted, settling
+  const auto t_int = std::chrono::steady_clock::now();
+  ::kill(hub[0], SIGINT);
+  runner.join();
+  const double reaction = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_int).count();
+  EXPECT_EQ(r.exit_code, 130) << r.output;
+  EXPECT_LT(reaction, 3.0) << r.output;
+  EXPECT_NE(r.output.find("before the first coupling step"), std::string::npos) << r.output;
+  EXPECT_NE(read_file(tmp.path() / "run" / "run.json").find("\"interrupted\""), std::string::npos);
+  EXPECT_TRUE(pids_of("bedsim-dem serve --endpoint ipc://" + tmp.str("run")).empty());
+}
+
 // Scenario: run.step_timeout bounds a peer's silence, not its work. The demo's bed is made to
 // settle for several seconds of wall time (a stricter settle.max_speed and a longer hold) with
 // run.step_timeout = 3 s; bedsim-dem reports its settling every 2 s, and each report must
