@@ -400,7 +400,7 @@ std::vector<LimitReport> coupling_limits(const DemCase& c, const CouplingScene& 
       co.value = slip * dt_cfd / cell;
       co.limit = 1.0;
       co.unit = "";
-      co.violated = co.value > 1.0;
+      co.violated = co.value > 1.0 + 1e-9;  // dt_cfd chosen at Co = 1 is not past it by round-off
       co.advice = fmt::format(
           "bedsimFoam's PISO loop is accurate and robust below Co = 1 (measured on the fixed bed: "
           "Co = 1 runs, Co = 10 fails in the pressure solver); dx = V_min^(1/3) = {:.3g} m of {}; "

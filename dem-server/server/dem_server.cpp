@@ -509,9 +509,7 @@ void DemServer::watch_speed(double fastest) const {
 
 void DemServer::watch_numerics() const {
   const ParticleArrays& p = engine_->particles();
-  double fastest = 0.0;
   for (std::size_t i = 0; i < p.size(); ++i) {
-    fastest = std::max(fastest, p.v[i].squaredNorm());
     const char* what = nullptr;
     if (!p.x[i].allFinite()) what = "position";
     else if (!p.v[i].allFinite()) what = "velocity";
@@ -524,7 +522,7 @@ void DemServer::watch_numerics() const {
                                     what, p.id[i], engine_->step_count(), engine_->time()));
     }
   }
-  watch_speed(std::sqrt(fastest));
+  watch_speed(engine_->max_speed());
 }
 
 void DemServer::watch_overlap() {
