@@ -14,6 +14,7 @@ endif()
 
 option(BEDSIM_WERROR "Treat warnings in bedsim's own code as errors" OFF)
 option(BEDSIM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(BEDSIM_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; everything instrumented)" OFF)
 option(BEDSIM_BENCH "Build the benchmarks in bench/" ON)
 option(BEDSIM_INTEGRATION_TESTS "Build the integration tests (label integration: real processes)" ON)
 set(BEDSIM_OPENFOAM AUTO CACHE STRING "Build bedsimFoam: ON, OFF or AUTO (when the prepared OpenFOAM headers exist, see scripts/setup)")

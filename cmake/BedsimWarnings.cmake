@@ -9,7 +9,12 @@ function(bedsim_target_options target)
 endfunction()
 
 function(bedsim_sanitize target)
-  if(BEDSIM_SANITIZE)
+  if(BEDSIM_FUZZ)
+    # Coverage for libFuzzer in everything the fuzz targets link (tests/fuzz), and the sanitizers.
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined
+                                             -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  elseif(BEDSIM_SANITIZE)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
                                              -fno-sanitize-recover=undefined)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)

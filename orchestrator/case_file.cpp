@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <set>
 
@@ -65,8 +66,19 @@ LoadedCase load_with_overrides(const std::string& file, const std::vector<std::s
   c.file = file;
   c.directory = std::filesystem::absolute(file).parent_path().string();
   c.table = config::load_case(file);
-  for (const std::string& s : sets) config::apply_override(c.table, s);
+  for (const std::string& s : sets) c.overridden.push_back(config::apply_override(c.table, s));
   return c;
+}
+
+std::string key_location(const LoadedCase& c, const std::string& key) {
+  if (std::find(c.overridden.begin(), c.overridden.end(), key) != c.overridden.end()) {
+    return fmt::format("{} (--set {})", c.file, key);
+  }
+  const toml::node* n = c.table.at_path(key).node();
+  if (n == nullptr) return c.file;
+  const toml::source_region& src = n->source();
+  if (src.begin.line > 0) return fmt::format("{}:{}", c.file, src.begin.line);
+  return c.file;
 }
 
 RunSettings read_run_settings(const LoadedCase& c) {

@@ -45,12 +45,17 @@ struct LoadedCase {
   std::string file;
   std::string directory;  // of the case file (relative paths in the case are resolved here)
   toml::table table;
+  std::vector<std::string> overridden;  // keys given by --set, in order
 };
 
 const std::vector<config::KeySpec>& orchestrator_keys();
 
 /// Loads a case and applies --set overrides in order. Throws config::CaseError.
 LoadedCase load_with_overrides(const std::string& file, const std::vector<std::string>& sets);
+
+/// Where the user wrote `key` (dotted): "FILE:LINE", "FILE (--set KEY)" for an override, or FILE when
+/// the key is not in the case (a default).
+std::string key_location(const LoadedCase& c, const std::string& key);
 
 /// Validates the sections bedsim owns and that every section has an owner; reads RunSettings.
 RunSettings read_run_settings(const LoadedCase& c);

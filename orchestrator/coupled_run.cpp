@@ -1,5 +1,6 @@
 #include "coupled_run.hpp"
 
+#include <fcntl.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -9,8 +10,10 @@
 #include <atomic>
 #include <csignal>
 #include <chrono>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <deque>
 #include <filesystem>
 #include <fstream>
@@ -72,15 +75,38 @@ int capture(const std::vector<std::string>& argv, std::string& output) {
   return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
 }
 
+/// Writes `text` to `path` atomically: a temporary file beside it, fsync, rename, fsync of the
+/// directory. A failure (a full disk, a read-only directory) throws RunFailure(3) and leaves
+/// any earlier `path` as it was.
 void write_text(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc | std::ios::binary);
-    out << text;
-    out.flush();
-    if (!out) throw RunFailure(3, fmt::format("cannot write {} (disk full or not writable?)", tmp.string()));
+  const std::string tmp = path.string() + ".tmp";
+  const auto fail = [&](const char* what) {
+    const std::string err = std::strerror(errno);
+    ::unlink(tmp.c_str());
+    throw RunFailure(3, fmt::format("cannot {} {}: {}", what, tmp, err));
+  };
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) fail("create");
+  for (std::size_t done = 0; done < text.size();) {
+    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      ::close(fd);
+      fail("write");
+    }
+    done += static_cast<std::size_t>(n);
   }
-  fs::rename(tmp, path);
+  if (::fsync(fd) != 0) {
+    ::close(fd);
+    fail("flush");
+  }
+  if (::close(fd) != 0) fail("close");
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) fail("rename");
+  const int dir = ::open(path.parent_path().empty() ? "." : path.parent_path().c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dir >= 0) {
+    ::fsync(dir);
+    ::close(dir);
+  }
 }
 
 std::string read_text(const fs::path& path) {
@@ -119,6 +145,29 @@ struct Prepared {
   std::string dem_report, fluid_report;
   bool forced = false;  // hard limits are warnings (--force)
 };
+
+/// The owners' messages name the resolved copy `copy` of the case, with lines of that copy:
+/// point them at the user's file instead, at the line of the key they name ("COPY:LINE: key
+/// 'K'"), or at the --set that gave it.
+std::string at_user_file(std::string msg, const std::string& copy, const LoadedCase& loaded) {
+  const std::string tag = ": key '";
+  for (std::size_t pos = 0; (pos = msg.find(copy, pos)) != std::string::npos;) {
+    std::size_t end = pos + copy.size();
+    std::string where = loaded.file;
+    if (end < msg.size() && msg[end] == ':') {
+      std::size_t digits = end + 1;
+      while (digits < msg.size() && std::isdigit(static_cast<unsigned char>(msg[digits]))) ++digits;
+      const std::size_t quote = msg.find('\'', digits + tag.size());
+      if (digits > end + 1 && msg.compare(digits, tag.size(), tag) == 0 && quote != std::string::npos) {
+        where = key_location(loaded, msg.substr(digits + tag.size(), quote - digits - tag.size()));
+        end = digits;
+      }
+    }
+    msg.replace(pos, end - pos, where);
+    pos += where.size();
+  }
+  return msg;
+}
 
 /// Loads, applies the overrides, validates every section with its owner. Throws
 /// config::CaseError or RunFailure(2) with the owner's report.
@@ -168,13 +217,7 @@ Prepared prepare(const RunOptions& o) {
   }
   fs::remove_all(dir);
   if (!failures.empty()) {
-    // The owner's messages name the key; point them at the user's file, not the copy.
-    std::string msg = failures;
-    for (std::size_t pos = 0; (pos = msg.find(tmp.string(), pos)) != std::string::npos;) {
-      msg.replace(pos, tmp.string().size(), o.case_file);
-      pos += o.case_file.size();
-    }
-    throw RunFailure(2, msg);
+    throw RunFailure(2, at_user_file(failures, tmp.string(), p.loaded));
   }
   return p;
 }
@@ -188,12 +231,15 @@ struct ConductorState {
   std::uint64_t snapshot_index = 0;
   std::size_t series_rows = 0;
   double wall_seconds = 0.0;  // wall time of the run so far (earlier sittings included)
+  std::uint64_t f2p_size = 0;   // f2p.bin beside it: its size and CRC-32, checked on resume
+  std::uint32_t f2p_crc = 0;
 
   std::string to_text() const {
     return fmt::format("step {}\ntime {:.17g}\nnext_output {:.17g}\nnext_snapshot {:.17g}\n"
-                       "snapshot_index {}\nseries_rows {}\nwall_seconds {:.6f}\n",
+                       "snapshot_index {}\nseries_rows {}\nwall_seconds {:.6f}\nf2p_size {}\n"
+                       "f2p_crc32 {}\nend of conductor state\n",
                        step, time, next_output, next_snapshot, snapshot_index, series_rows,
-                       wall_seconds);
+                       wall_seconds, f2p_size, f2p_crc);
   }
   static ConductorState from_text(const std::string& text, const std::string& where) {
     ConductorState s;
@@ -210,8 +256,13 @@ struct ConductorState {
       s.snapshot_index = std::stoull(kv.at("snapshot_index"));
       s.series_rows = std::stoull(kv.at("series_rows"));
       s.wall_seconds = std::stod(kv.at("wall_seconds"));
+      s.f2p_size = std::stoull(kv.at("f2p_size"));
+      s.f2p_crc = static_cast<std::uint32_t>(std::stoul(kv.at("f2p_crc32")));
+      if (kv.at("end") != "of") throw std::runtime_error("no end line");
     } catch (const std::exception&) {
-      throw RunFailure(2, fmt::format("{}: not a valid conductor state (torn checkpoint?)", where));
+      throw RunFailure(2, fmt::format("{}: not a complete conductor state: the checkpoint is torn "
+                                      "(a copy cut short, or a damaged disk)",
+                                      where));
     }
     return s;
   }
@@ -222,9 +273,23 @@ class CoupledRun {
   CoupledRun(Prepared p, fs::path dir, std::string record, double record_limit_mb, bool resume)
       : p_(std::move(p)), dir_(std::move(dir)), record_(std::move(record)),
         record_limit_bytes_(record_limit_mb * 1e6), resume_(resume) {}
+  CoupledRun(const CoupledRun&) = delete;
+  CoupledRun& operator=(const CoupledRun&) = delete;
+  /// Closes the hub and removes its socket directory: a run directory holds no socket once
+  /// bedsim has left (it copies with any tool; only a killed bedsim leaves one behind).
+  ~CoupledRun() {
+    hub_.reset();
+    std::error_code ec;
+    if (!sock_dir_.empty()) fs::remove_all(sock_dir_, ec);
+  }
   int run();
 
  private:
+  /// Resume: reads the conductor's state and the held FluidToParticle of the latest checkpoint,
+  /// checked whole. Throws RunFailure(2) for a torn one.
+  void read_cut();
+  /// The run from its start or from the cut read by read_cut().
+  int run_from_cut();
   void start_children();
   void handshake();
   void loop();
@@ -255,6 +320,10 @@ class CoupledRun {
   /// --record-limit (the messages up to there make a valid, shorter recording).
   void record(std::uint64_t sequence, pb::Role from, pb::Role to, const std::string& bytes);
   ChildProcess* child_for(pb::Role r);
+  /// The peer `who` is gone from the hub (`what`: the wire's message): throws RunFailure naming
+  /// its process and how it died (its exit status, if it comes within `wait_s`), or that it is
+  /// still there but silent (stopped, or hung).
+  [[noreturn]] void peer_lost(pb::Role who, const std::string& what, double wait_s);
 
   Prepared p_;
   fs::path dir_;
@@ -330,15 +399,42 @@ void CoupledRun::check_children() {
   }
 }
 
+void CoupledRun::peer_lost(pb::Role who, const std::string& what, double wait_s) {
+  ChildProcess* c = child_for(who);
+  if (c == nullptr) throw RunFailure(3, "a peer disconnected: " + what);
+  // Its exit status says how it died: give it `wait_s` to arrive.
+  for (int i = 0; i < static_cast<int>(wait_s / 0.05) && !c->poll(); ++i) ::usleep(50000);
+  check_children();
+  const char state = c->state();
+  throw RunFailure(
+      3, fmt::format("{} (pid {}) stopped answering while bedsim was {}: {}; the process is "
+                     "still there ({}) and bedsim ends it; its last log lines ({}):\n{}",
+                     c->name(), c->pid(), phase_, what,
+                     state == 'T' || state == 't'
+                         ? "stopped: by SIGSTOP, Ctrl-Z or a debugger"
+                         : "not stopped: hung, or starved of CPU past run.heartbeat_timeout",
+                     c->log_path(), c->log_tail(12)));
+}
+
 void CoupledRun::send(pb::Role to, pb::Envelope& env) {
-  hub_->send(to, env);
+  try {
+    hub_->send(to, env);
+  } catch (const wire::WireError& e) {
+    if (e.kind() != wire::ErrorKind::PeerGone) throw;
+    peer_lost(to, e.what(), 1.0);
+  }
   if (recorder_) record(env.sequence(), pb::ROLE_ORCHESTRATOR, to, env.SerializeAsString());
 }
 
 void CoupledRun::forward(pb::Role to, const std::string& bytes, pb::Role /*from*/) {
   // Recorded when received (every frame the hub receives is recorded once, with the
   // receiver its sender addressed); a forward adds nothing new.
-  hub_->send_bytes(to, bytes);
+  try {
+    hub_->send_bytes(to, bytes);
+  } catch (const wire::WireError& e) {
+    if (e.kind() != wire::ErrorKind::PeerGone) throw;
+    peer_lost(to, e.what(), 1.0);
+  }
 }
 
 void CoupledRun::record(std::uint64_t sequence, pb::Role from, pb::Role to, const std::string& bytes) {
@@ -400,7 +496,7 @@ const pb::Envelope& CoupledRun::await(pb::Role from, pb::Envelope::PayloadCase e
           ::usleep(50000);
         }
         if (!pending_.empty()) continue;
-        throw RunFailure(3, std::string("a peer disconnected: ") + e.what());
+        peer_lost(from, e.what(), 0.0);
       }
       throw;
     }
@@ -618,6 +714,8 @@ void CoupledRun::checkpoint() {
   }
   state_.wall_seconds = wall_before_ + std::chrono::duration<double>(Clock::now() - started_).count();
   write_text(dir / "f2p.bin", held_f2p_);
+  state_.f2p_size = held_f2p_.size();
+  state_.f2p_crc = wire::crc32(held_f2p_);
   write_text(dir / "conductor.state", state_.to_text());
   // The checkpoint counts only once `latest` names it: a crash before leaves the previous one.
   const std::string previous = fs::exists(dir_ / "checkpoints" / "latest")
@@ -767,11 +865,12 @@ void CoupledRun::write_run_json(const std::string& status, const std::string& me
 
 int CoupledRun::run() {
   if (resume_) {
-    const std::string latest = read_text(dir_ / "checkpoints" / "latest");
-    state_ = ConductorState::from_text(read_text(dir_ / "checkpoints" / latest / "conductor.state"),
-                                       (dir_ / "checkpoints" / latest / "conductor.state").string());
-    held_f2p_ = read_text(dir_ / "checkpoints" / latest / "f2p.bin");
-    wall_before_ = state_.wall_seconds;
+    try {
+      read_cut();
+    } catch (const RunFailure& e) {
+      std::cerr << "bedsim resume: " << e.what() << "\n";
+      return e.exit_status;
+    }
     if (state_.time >= p_.settings.end_time - 1e-9 * std::max(1.0, p_.settings.end_time)) {
       std::cerr << fmt::format("bedsim resume: {} already reached its end time {} s; pass "
                                "--end-time with a later time to continue it\n",
@@ -779,6 +878,41 @@ int CoupledRun::run() {
       return 2;
     }
   }
+  return run_from_cut();
+}
+
+void CoupledRun::read_cut() {
+  const fs::path checkpoints = dir_ / "checkpoints";
+  const std::string latest = read_text(checkpoints / "latest");
+  const fs::path cut = checkpoints / latest;
+  // Of a torn checkpoint the one before it may be whole: say how to take it.
+  std::string before;
+  for (const auto& entry : fs::directory_iterator(checkpoints)) {
+    const std::string n = entry.path().filename().string();
+    if (entry.is_directory() && n != latest && n > before) before = n;
+  }
+  const std::string hint =
+      before.empty() ? std::string()
+                     : fmt::format("; to continue from the checkpoint before it, write {} into {}",
+                                   before, (checkpoints / "latest").string());
+  try {
+    state_ = ConductorState::from_text(read_text(cut / "conductor.state"),
+                                       (cut / "conductor.state").string());
+  } catch (const RunFailure& e) {
+    throw RunFailure(e.exit_status, e.what() + hint);
+  }
+  held_f2p_ = read_text(cut / "f2p.bin");
+  if (held_f2p_.size() != state_.f2p_size || wire::crc32(held_f2p_) != state_.f2p_crc) {
+    throw RunFailure(2, fmt::format("{}: holds {} bytes with CRC-32 {}, its conductor.state "
+                                    "expects {} bytes with CRC-32 {}: the checkpoint is torn (a "
+                                    "copy cut short, or a damaged disk){}",
+                                    (cut / "f2p.bin").string(), held_f2p_.size(),
+                                    wire::crc32(held_f2p_), state_.f2p_size, state_.f2p_crc, hint));
+  }
+  wall_before_ = state_.wall_seconds;
+}
+
+int CoupledRun::run_from_cut() {
   series_ = std::make_unique<SeriesWriter>((dir_ / "series.csv").string(), state_.series_rows, resume_);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
@@ -807,8 +941,9 @@ int CoupledRun::run() {
                                read_text(dir_ / "checkpoints" / "latest"), dir_.string());
     }
     write_run_json(e.exit_status == 130 ? "interrupted" : "failed", e.what());
+    // An interrupted run has told its peers to stop; after a failure nobody has.
     for (std::optional<ChildProcess>* c : {&dem_, &fluid_}) {
-      if (*c) (*c)->stop(0.5);
+      if (*c) (*c)->stop(e.exit_status == 130 ? 0.5 : 0.1);
     }
     return e.exit_status;
   } catch (const std::exception& e) {

@@ -137,7 +137,19 @@ std::optional<ExitStatus> ChildProcess::poll() {
 }
 
 void ChildProcess::signal(int sig) const {
-  if (pid_ > 0 && !status_) ::kill(-pid_, sig);
+  if (pid_ <= 0 || status_) return;
+  ::kill(-pid_, sig);
+  // A stopped process (SIGSTOP, Ctrl-Z, a debugger's stop) holds a SIGTERM until continued.
+  if (sig == SIGTERM) ::kill(-pid_, SIGCONT);
+}
+
+char ChildProcess::state() const {
+  if (pid_ <= 0 || status_) return 'X';
+  std::ifstream in("/proc/" + std::to_string(pid_) + "/stat");
+  std::string stat;
+  std::getline(in, stat);
+  const std::size_t close = stat.rfind(')');
+  return close != std::string::npos && close + 2 < stat.size() ? stat[close + 2] : '?';
 }
 
 ExitStatus ChildProcess::stop(double seconds) {

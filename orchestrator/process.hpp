@@ -40,8 +40,12 @@ class ChildProcess {
   std::optional<ExitStatus> poll();
   /// Waits up to `seconds` for the child to end; then SIGTERM, and SIGKILL after a grace.
   ExitStatus stop(double seconds);
-  /// Sends a signal to the child's process group.
+  /// Sends a signal to the child's process group (SIGTERM with a SIGCONT, so that a stopped
+  /// child acts on it).
   void signal(int sig) const;
+  /// The state letter of /proc/PID/stat ('R' running, 'S' sleeping, 'T' stopped, ...), 'X'
+  /// once reaped, '?' if unknown.
+  char state() const;
   /// The last lines of its log (for error messages).
   std::string log_tail(int lines) const;
 

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <sstream>
 #include <stdexcept>
 
@@ -32,9 +33,22 @@ SeriesWriter::SeriesWriter(std::string path, std::size_t keep_rows, bool resume)
       throw std::runtime_error(fmt::format("{}: holds {} rows, the checkpoint expects {}", path_,
                                            kept.size(), keep_rows));
     }
-    std::ofstream rewrite(path_, std::ios::trunc);
-    if (!header.empty()) rewrite << header << '\n';
-    for (const std::string& l : kept) rewrite << l << '\n';
+    // The rows past the checkpoint go; written aside and renamed, so that a failure here (a
+    // full disk) leaves the file as it was.
+    const std::string tmp = path_ + ".tmp";
+    {
+      std::ofstream rewrite(tmp, std::ios::trunc);
+      if (!header.empty()) rewrite << header << '\n';
+      for (const std::string& l : kept) rewrite << l << '\n';
+      rewrite.flush();
+      if (!rewrite) {
+        std::remove(tmp.c_str());
+        throw std::runtime_error(fmt::format("cannot write {} (disk full?); {} is unchanged", tmp, path_));
+      }
+    }
+    if (std::rename(tmp.c_str(), path_.c_str()) != 0) {
+      throw std::runtime_error(fmt::format("cannot rename {} to {}", tmp, path_));
+    }
     rows_ = keep_rows;
   }
   out_.open(path_, resume ? std::ios::app : std::ios::trunc);

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace bedsim::dem {
@@ -153,6 +155,41 @@ ContactLaw read_law(const Reader& r, const ContactLaw* defaults) {
   return law;
 }
 
+// A particle that cannot lie inside its insertion region (which lies inside the domain) in any
+// of its axis-aligned orientations is refused here, naming its largest semi-axis: most often a
+// size given in mm where the case wants metres. (Insertion itself would only say, after 20000
+// failed tries, that the region is too small for the count.)
+void check_fits(const Reader& p, const ShapeParams& sp, const InsertionSpec& spec) {
+  std::array<double, 3> half = {sp.a, sp.b, sp.c};
+  const char* names[] = {"a", "b", "c"};
+  const int largest = static_cast<int>(std::max_element(half.begin(), half.end()) - half.begin());
+  std::sort(half.begin(), half.end());
+  bool fits = false;
+  std::string region;
+  if (spec.region == InsertionSpec::Region::Box) {
+    std::array<double, 3> span = {spec.hi.x() - spec.lo.x(), spec.hi.y() - spec.lo.y(),
+                                  spec.hi.z() - spec.lo.z()};
+    region = fmt::format("box of {:.4g} x {:.4g} x {:.4g} m", span[0], span[1], span[2]);
+    std::sort(span.begin(), span.end());
+    fits = 2.0 * half[0] <= span[0] && 2.0 * half[1] <= span[1] && 2.0 * half[2] <= span[2];
+  } else {
+    const double height = spec.hi.z() - spec.lo.z();
+    region = fmt::format("cylinder of radius {:.4g} m and height {:.4g} m", spec.radius, height);
+    // One semi-axis vertical, the other two across: their corner must reach no further than R.
+    for (int up = 0; up < 3 && !fits; ++up) {
+      const double h1 = half[(up + 1) % 3], h2 = half[(up + 2) % 3];
+      fits = 2.0 * half[up] <= height && std::hypot(h1, h2) <= spec.radius;
+    }
+  }
+  if (!fits) {
+    p.fail(names[largest],
+           fmt::format("a particle of semi-axes {:.4g}, {:.4g}, {:.4g} m does not fit in its "
+                       "insertion region ({}, inside the domain) in any orientation: a, b and c are semi-axes "
+                       "in metres (half the diameter, half the length)",
+                       sp.a, sp.b, sp.c, region));
+  }
+}
+
 }  // namespace
 
 DemCase read_dem_case(const toml::table& root, const std::string& file,
@@ -253,6 +290,7 @@ DemCase read_dem_case(const toml::table& root, const std::string& file,
       const std::int64_t seed = ins.integer("seed", 1);
       if (seed < 0) ins.fail("seed", "expected a non-negative integer");
       spec.seed = static_cast<std::uint64_t>(seed);
+      check_fits(p, sp, spec);
       for (int d = 0; d < 3; ++d) {
         if (spec.lo[d] < s.domain_lo[d] || spec.hi[d] > s.domain_hi[d]) {
           ins.fail(region == "box" ? "lo" : "radius",

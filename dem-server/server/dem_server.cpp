@@ -136,7 +136,7 @@ int DemServer::run() {
       peer_->receive(in_, std::chrono::milliseconds(opt_.step_timeout_ms));
       switch (in_.payload_case()) {
         case pb::Envelope::kFluidToParticle:
-          wire::check_array_lengths(in_, cells_);
+          wire::check_arrays(in_, cells_);
           advance(in_.fluid_to_particle());
           send_particle_to_fluid();
           break;
@@ -239,7 +239,7 @@ void DemServer::receive_mesh() {
   }
   const pb::MeshDescription& m = in_.mesh();
   cells_ = m.cell_count();
-  wire::check_array_lengths(in_, cells_);
+  wire::check_arrays(in_, cells_);
   if (cells_ > 0) {
     FluidMesh mesh = to_fluid_mesh(m);
     const std::string problem = mesh.validate();
@@ -632,7 +632,11 @@ void DemServer::checkpoint(const pb::Control& c, std::uint64_t of_sequence) {
                                    {"frozen_seconds", frozen_seconds_},
                                    {"thaws", static_cast<double>(thaws_)}};
   const std::string path = c.path() + "/dem.state";
-  write_checkpoint(path, state, extras, opt_.case_hash);
+  try {
+    write_checkpoint(path, state, extras, opt_.case_hash);
+  } catch (const CheckpointError& e) {
+    throw ServerError(pb::Error::CODE_IO, 3, e.what());  // a full disk, say: an I/O error
+  }
   send_ack(of_sequence, "checkpoint " + path);
 }
 

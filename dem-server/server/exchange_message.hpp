@@ -11,7 +11,7 @@
 
 namespace bedsim::dem {
 
-/// Views of the arrays of `m` (valid while m lives; lengths checked by wire::check_array_lengths).
+/// Views of the arrays of `m` (valid while m lives; lengths checked by wire::check_arrays).
 inline GasFields gas_fields(const wire::pb::FluidToParticle& m) {
   GasFields g;
   g.velocity = m.velocity().data();

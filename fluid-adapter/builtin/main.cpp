@@ -198,7 +198,7 @@ int serve(const Options& o) {
     while (true) {
       peer->receive(in, wait);
       if (in.payload_case() == pb::Envelope::kParticleToFluid) {
-        wire::check_array_lengths(in, n);
+        wire::check_arrays(in, n);
         const pb::ParticleToFluid& p = in.particle_to_fluid();
         check_input(gas, p);
         bedsim::fluid::Exchange x;

@@ -160,7 +160,7 @@ public:
 
         //- Receive the next message, checked against the cell count.
         //  Throws WireError: Timeout, PeerGone, Malformed, VersionMismatch,
-        //  Remote (an Error from the hub or the DEM), ArrayLength
+        //  Remote (an Error from the hub or the DEM), ArrayLength, NonFinite
         const ::bedsim::wire::pb::Envelope& receive
         (
             const std::chrono::milliseconds timeout,
@@ -168,7 +168,7 @@ public:
         )
         {
             peer_.receive(in_, timeout);
-            ::bedsim::wire::check_array_lengths(in_, cellCount);
+            ::bedsim::wire::check_arrays(in_, cellCount);
             return in_;
         }
 

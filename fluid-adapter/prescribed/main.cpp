@@ -78,7 +78,7 @@ int serve(const Options& o) {
     while (true) {
       peer.receive(in, wait);
       if (in.payload_case() == pb::Envelope::kParticleToFluid) {
-        wire::check_array_lengths(in, n);
+        wire::check_arrays(in, n);
         const pb::ParticleToFluid& p = in.particle_to_fluid();
         // What the gas gains over the interval that ended at this step, with the state the
         // particles saw (the one sent for the previous step).

@@ -273,8 +273,9 @@ void Reader::finish() const {
                                                    : fmt::format("{}", fmt::join(accepted, ", "))));
     }
     if (v.is_table()) {
+      const std::string name(k.str());  // (a structured binding is not captured in C++17)
       const std::string sub_spec = [&] {
-        const std::string direct = (spec_prefix_.empty() ? "" : spec_prefix_ + ".") + std::string(k.str());
+        const std::string direct = (spec_prefix_.empty() ? "" : spec_prefix_ + ".") + name;
         for (const KeySpec& s : *specs_) {
           if (s.path == direct) return direct;
         }

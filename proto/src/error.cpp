@@ -19,6 +19,8 @@ const char* to_string(ErrorKind kind) {
       return "case mismatch";
     case ErrorKind::ArrayLength:
       return "array length";
+    case ErrorKind::NonFinite:
+      return "non-finite";
     case ErrorKind::Protocol:
       return "protocol";
     case ErrorKind::Remote:

@@ -2,6 +2,8 @@
 // messages (coupling.proto), and the handshake checks (DESIGN.md, "Wire protocol").
 #include "bedsim/wire/message.hpp"
 
+#include <cmath>
+#include <cstdio>
 #include <string>
 #include <unistd.h>
 
@@ -159,7 +161,92 @@ std::string or_none(const std::string& s) {
   return s.empty() ? std::string("(none)") : s;
 }
 
+// Throws WireError(NonFinite) at the first NaN or infinity of `values`, naming the message, the
+// field, the cell (and the component of a vector), the step and the simulated time.
+template <class Values>
+void expect_finite(const char* message, const char* field, const Values& values, int per_cell,
+                   std::uint64_t step, double time, const char* cause) {
+  const int n = values.size();
+  for (int i = 0; i < n; ++i) {
+    const double v = values.Get(i);
+    if (std::isfinite(v)) continue;
+    std::string where = "cell " + std::to_string(i / per_cell);
+    if (per_cell == 3) where += std::string(", component ") + "xyz"[i % 3];
+    char t[32];
+    std::snprintf(t, sizeof t, "%.9g", time);
+    const char* value = std::isnan(v) ? "nan" : v > 0 ? "+inf" : "-inf";
+    throw WireError(ErrorKind::NonFinite, std::string(message) + "." + field + " holds " + value +
+                                              " at " + where + " (step " + std::to_string(step) +
+                                              ", t = " + t + " s): " + cause);
+  }
+}
+
+void check_finite_particle_to_fluid(const pb::ParticleToFluid& m) {
+  const char* name = "ParticleToFluid";
+  const char* cause =
+      "the DEM sent a value that is not a number; its particles or its exchange sums "
+      "diverged (see bedsim-dem's log and `bedsim check` for the time-step limits)";
+  const std::uint64_t s = m.step();
+  const double t = m.time();
+  expect_finite(name, "voidage", m.voidage(), 1, s, t, cause);
+  expect_finite(name, "drag_coefficient", m.drag_coefficient(), 1, s, t, cause);
+  expect_finite(name, "drag_coefficient_velocity", m.drag_coefficient_velocity(), 3, s, t, cause);
+  expect_finite(name, "explicit_force", m.explicit_force(), 3, s, t, cause);
+  expect_finite(name, "heat_coefficient", m.heat_coefficient(), 1, s, t, cause);
+  expect_finite(name, "heat_coefficient_temperature", m.heat_coefficient_temperature(), 1, s, t,
+                cause);
+}
+
+void check_finite_fluid_to_particle(const pb::FluidToParticle& m) {
+  const char* name = "FluidToParticle";
+  const char* cause =
+      "the fluid solver sent a value that is not a number; the gas solution diverged "
+      "(see the fluid's log and the Courant number in `bedsim check`)";
+  const std::uint64_t s = m.step();
+  const double t = m.time();
+  expect_finite(name, "velocity", m.velocity(), 3, s, t, cause);
+  expect_finite(name, "temperature", m.temperature(), 1, s, t, cause);
+  expect_finite(name, "density", m.density(), 1, s, t, cause);
+  expect_finite(name, "viscosity", m.viscosity(), 1, s, t, cause);
+  expect_finite(name, "conductivity", m.conductivity(), 1, s, t, cause);
+  expect_finite(name, "heat_capacity", m.heat_capacity(), 1, s, t, cause);
+  expect_finite(name, "pressure_gradient", m.pressure_gradient(), 3, s, t, cause);
+}
+
+void check_finite_mesh(const pb::MeshDescription& m) {
+  const char* name = "MeshDescription";
+  const char* cause = "the fluid's mesh holds a value that is not a number; check the mesh";
+  expect_finite(name, "centres", m.centres(), 3, 0, 0.0, cause);
+  expect_finite(name, "volumes", m.volumes(), 1, 0, 0.0, cause);
+  expect_finite(name, "bounds_min", m.bounds_min(), 3, 0, 0.0, cause);
+  expect_finite(name, "bounds_max", m.bounds_max(), 3, 0, 0.0, cause);
+  expect_finite(name, "gravity", m.gravity(), 3, 0, 0.0, cause);
+  expect_finite("MeshDescription.lattice", "origin", m.lattice().origin(), 3, 0, 0.0, cause);
+  expect_finite("MeshDescription.lattice", "spacing", m.lattice().spacing(), 3, 0, 0.0, cause);
+}
+
 }  // namespace
+
+void check_finite(const pb::Envelope& envelope) {
+  switch (envelope.payload_case()) {
+    case pb::Envelope::kParticleToFluid:
+      check_finite_particle_to_fluid(envelope.particle_to_fluid());
+      break;
+    case pb::Envelope::kFluidToParticle:
+      check_finite_fluid_to_particle(envelope.fluid_to_particle());
+      break;
+    case pb::Envelope::kMesh:
+      check_finite_mesh(envelope.mesh());
+      break;
+    default:
+      break;  // no arrays of doubles
+  }
+}
+
+void check_arrays(const pb::Envelope& envelope, std::uint64_t cell_count) {
+  check_array_lengths(envelope, cell_count);
+  check_finite(envelope);
+}
 
 void check_array_lengths(const pb::Envelope& envelope, std::uint64_t cell_count) {
   switch (envelope.payload_case()) {
@@ -179,14 +266,21 @@ void check_array_lengths(const pb::Envelope& envelope, std::uint64_t cell_count)
 
 pb::Error::Code error_code(ErrorKind kind) {
   switch (kind) {
-    case ErrorKind::VersionMismatch: return pb::Error::CODE_VERSION_MISMATCH;
-    case ErrorKind::SchemaMismatch: return pb::Error::CODE_SCHEMA_MISMATCH;
-    case ErrorKind::CaseMismatch: return pb::Error::CODE_CASE_MISMATCH;
+    case ErrorKind::VersionMismatch:
+      return pb::Error::CODE_VERSION_MISMATCH;
+    case ErrorKind::SchemaMismatch:
+      return pb::Error::CODE_SCHEMA_MISMATCH;
+    case ErrorKind::CaseMismatch:
+      return pb::Error::CODE_CASE_MISMATCH;
     case ErrorKind::Malformed:
     case ErrorKind::ArrayLength:
-    case ErrorKind::Protocol: return pb::Error::CODE_BAD_MESSAGE;
-    case ErrorKind::Io: return pb::Error::CODE_IO;
-    default: return pb::Error::CODE_INTERNAL;
+    case ErrorKind::NonFinite:
+    case ErrorKind::Protocol:
+      return pb::Error::CODE_BAD_MESSAGE;
+    case ErrorKind::Io:
+      return pb::Error::CODE_IO;
+    default:
+      return pb::Error::CODE_INTERNAL;
   }
 }
 

@@ -148,7 +148,8 @@ TEST(BuiltinErrors, CheckReportsTheFluidizationLimitOfTheParticles) {
 
 TEST(BuiltinErrors, StepOutOfOrderAndWrongArrayLengthAreRefused) {
   // Scenario: after a good handshake the DEM sends (a) step 5 first (steps start at 0),
-  // (b) a voidage array one value short, (c) a voidage of 1.5. Each time bedsim-fluid must send
+  // (b) a voidage array one value short, (c) a voidage of 1.5, (d) a NaN heat
+  // coefficient in cell 3. Each time bedsim-fluid must send
   // the hub an Error CODE_BAD_MESSAGE that names the problem and exit non-zero.
   struct Bad {
     const char* name;
@@ -166,6 +167,13 @@ TEST(BuiltinErrors, StepOutOfOrderAndWrongArrayLengthAreRefused) {
          return p;
        },
        "voidage of 1.5 in cell 7"},
+      {"not a number",
+       [](std::size_t n) {
+         pb::ParticleToFluid p = uniform_input(n, 0, 0.0, 1.0);
+         p.set_heat_coefficient(3, std::nan(""));
+         return p;
+       },
+       "ParticleToFluid.heat_coefficient holds nan at cell 3 (step 0"},
   };
   for (const Bad& bad : cases) {
     ScratchDir scratch;

@@ -1,7 +1,9 @@
 // bedsimFoam under bad input: a missing case, a missing field file, a hub that speaks another
-// schema, a message of the wrong size, a step out of order and a hub that disappears. Each
-// must end bedsimFoam with a non-zero status and a message that names the problem, within a
-// bounded time, and report to the hub with an Error message where the hub is there.
+// schema, a message of the wrong size, a value that is not finite, a step out of order and a
+// hub that disappears. Each must end bedsimFoam with a non-zero status and a message that names
+// the problem, within a bounded time, and report to the hub with an Error message where the hub
+// is there.
+#include <cmath>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -107,6 +109,20 @@ TEST(FluidErrors, WrongArrayLengthIsRefused) {
   *envelope.mutable_particle_to_fluid() = uniform_input(run.dem.cells() - 1, 0, 0.0, 1.0);
   run.dem.send_as_dem(envelope);
   expect_refusal(run.dem, *run.fluid, pb::Error::CODE_BAD_MESSAGE, "voidage");
+}
+
+TEST(FluidErrors, NonFiniteValueIsRefusedNamingFieldCellAndStep) {
+  // Scenario: the first ParticleToFluid carries an infinite drag coefficient in cell 2 (a
+  // diverged DEM). bedsimFoam must refuse it before solving, with an Error that names the
+  // field, the cell and the step, and exit non-zero.
+  BEDSIM_REQUIRE_FOAM();
+  RunningDemo run;
+  pb::Envelope envelope;
+  *envelope.mutable_particle_to_fluid() = uniform_input(run.dem.cells(), 0, 0.0, 1.0);
+  envelope.mutable_particle_to_fluid()->set_drag_coefficient(2, HUGE_VAL);
+  run.dem.send_as_dem(envelope);
+  expect_refusal(run.dem, *run.fluid, pb::Error::CODE_BAD_MESSAGE,
+                 "ParticleToFluid.drag_coefficient holds +inf at cell 2 (step 0");
 }
 
 TEST(FluidErrors, StepOutOfOrderIsRefused) {

@@ -1,7 +1,7 @@
 if(NOT BEDSIM_INTEGRATION_TESTS)
   return()
 endif()
-bedsim_add_tests(orchestrator integration)
+bedsim_add_tests(orchestrator integration bedsim_wire)
 target_include_directories(bedsim_orchestrator_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 # The tests run the programs: build them first.
 add_dependencies(bedsim_orchestrator_tests bedsim bedsim-dem bedsim-fluid-prescribed bedsim-fluid)

@@ -4,6 +4,7 @@
 #include <dirent.h>
 #include <signal.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <thread>
@@ -87,20 +88,6 @@ TEST(BedsimRun, DemOnlyPourWritesSeriesAndValidVtk) {
   EXPECT_NE(pvd.find("particles_000003.vtp"), std::string::npos);
 }
 
-std::vector<pid_t> pids_of(const std::string& needle) {
-  std::vector<pid_t> out;
-  DIR* d = ::opendir("/proc");
-  while (dirent* e = ::readdir(d)) {
-    const pid_t pid = static_cast<pid_t>(std::atoi(e->d_name));
-    if (pid <= 0) continue;
-    std::string cmd = read_file(fs::path("/proc") / e->d_name / "cmdline");
-    for (char& c : cmd) if (c == '\0') c = ' ';
-    if (cmd.find(needle) != std::string::npos) out.push_back(pid);
-  }
-  ::closedir(d);
-  return out;
-}
-
 // Scenario: bedsim-dem is killed with SIGKILL in the middle of a run. bedsim exits non-zero
 // within seconds, naming the process and the signal; the last checkpoint is intact and
 // `bedsim resume` finishes the run with a series.csv byte-identical to an uninterrupted run's.
@@ -146,8 +133,10 @@ struct BadInput {
   std::string must_mention;       // in the message
 };
 
-// Scenario: a case file with a mistake is refused before anything runs: exit status 2, a
-// message naming the file, the key and what was expected, and no output directory created.
+// Scenario: a case file with a mistake or a physically invalid setting (issue 12: negative
+// densities, zero stiffness, restitution outside (0, 1], temperatures below 0 K, particles larger
+// than the domain) is refused before anything runs: exit status 2, a message naming the file
+// (and the line of the key), the key and what was expected, and no output directory created.
 TEST(BedsimRun, BadInputIsRefusedWithoutWritingAnything) {
   TempDir tmp;
   write_file(tmp.path() / "case.toml", box_case(10, 0.01));
@@ -157,6 +146,17 @@ TEST(BedsimRun, BadInputIsRefusedWithoutWritingAnything) {
       {"time step above the critical step", {"dem.dt=5e-4", "coupling.dt_cfd=1e-3"}, "critical step"},
       {"unknown section", {"physics.g=1"}, "physics"},
       {"bad restitution", {"dem.particle_particle.restitution=1.5"}, "restitution"},
+      {"zero restitution", {"dem.particle_particle.restitution=0"}, "expected a value in (0, 1]"},
+      {"zero stiffness", {"dem.particle_particle.k_n=0"}, "dem.particle_particle.k_n"},
+      {"zero wall stiffness", {"dem.particle_wall.k_t=0"}, "dem.particle_wall.k_t"},
+      {"negative density", {"materials.steel.density=-7874.0"}, "materials.steel.density"},
+      {"zero heat capacity", {"materials.steel.heat_capacity=0"}, "materials.steel.heat_capacity"},
+      {"temperature below 0 K", {"particles.pins.initial_temperature=-20.0"},
+       "particles.pins.initial_temperature"},
+      {"wall temperature below 0 K", {"walls.bottom.temperature=-1.0"}, "walls.bottom.temperature"},
+      {"particle larger than the domain (mm for m)", {"particles.pins.c=3.0"},
+       "does not fit in its insertion region"},
+      {"negative friction", {"dem.particle_particle.friction=-0.3"}, "dem.particle_particle.friction"},
       {"builtin backend without its table", {"fluid.backend=builtin"}, "fluid.builtin"},
       {"replay is not a run backend", {"fluid.backend=replay"}, "bedsim replay FILE --side dem"},
   };
@@ -173,6 +173,21 @@ TEST(BedsimRun, BadInputIsRefusedWithoutWritingAnything) {
     EXPECT_NE(r.output.find(tmp.str("case.toml")), std::string::npos) << b.what << ": " << r.output;
     EXPECT_FALSE(fs::exists(out)) << b.what;
   }
+  // An error in the file itself names the line of the key in the user's file (the owners
+  // read a resolved copy whose lines differ).
+  std::string text = box_case(10, 0.01);
+  const std::size_t at = text.find("density = 7874.0");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 16, "density = -7874.0");
+  const long line = 1 + std::count(text.begin(), text.begin() + static_cast<long>(at), '\n');
+  write_file(tmp.path() / "dense.toml", text);
+  const ProcessResult dense =
+      run_process({bin("bedsim"), "run", tmp.str("dense.toml"), "--out", tmp.str("out")}, 60);
+  EXPECT_EQ(dense.exit_code, 2) << dense.output;
+  EXPECT_NE(dense.output.find(tmp.str("dense.toml") + ":" + std::to_string(line) +
+                              ": key 'materials.steel.density'"),
+            std::string::npos)
+      << dense.output;
   const ProcessResult missing = run_process({bin("bedsim"), "run", tmp.str("nope.toml")}, 60);
   EXPECT_EQ(missing.exit_code, 2) << missing.output;
   EXPECT_NE(missing.output.find("nope.toml"), std::string::npos) << missing.output;

@@ -2,6 +2,7 @@
 // the handshake checks and the Hello of this build.
 #include "bedsim/wire/message.hpp"
 
+#include <cmath>
 #include <functional>
 #include <set>
 #include <string>
@@ -73,7 +74,7 @@ TEST(Names, ErrorKindsHaveDistinctNames) {
                                         ErrorKind::SchemaMismatch, ErrorKind::CaseMismatch,
                                         ErrorKind::ArrayLength,    ErrorKind::Protocol,
                                         ErrorKind::Remote,         ErrorKind::Io,
-                                        ErrorKind::Corrupt};
+                                        ErrorKind::Corrupt,        ErrorKind::NonFinite};
   std::set<std::string> names;
   for (ErrorKind k : kinds) names.insert(to_string(k));
   EXPECT_EQ(names.size(), kinds.size());
@@ -214,6 +215,67 @@ TEST(ArrayLengths, SmallMessagesHaveNoArrays) {
   EXPECT_NO_THROW(check_array_lengths(e, 12345));
   e.mutable_hello();
   EXPECT_NO_THROW(check_array_lengths(e, 0));
+}
+
+// Sets value `index` of the repeated double `field` of `m`.
+void set_value(google::protobuf::Message& m, const std::string& field, int index, double v) {
+  m.GetReflection()->SetRepeatedDouble(&m, m.GetDescriptor()->FindFieldByName(field), index, v);
+}
+
+// Scenario: a NaN, +inf or -inf in any double array of a step message (found by reflection, so
+// a field the check forgets fails) or of the mesh is refused with NonFinite naming the message,
+// the field, the cell (4 here), the component of a vector (y: value 13 = 3 x 4 + 1), the step
+// (17) and the time; check_arrays runs it after the length check; the same message with finite
+// values passes. The diagnostics maps are not per cell and are left to the orchestrator.
+TEST(FiniteValues, EveryArrayOfEveryMessageChecked) {
+  const double bad[] = {std::nan(""), HUGE_VAL, -HUGE_VAL};
+  const char* bad_name[] = {"holds nan", "holds +inf", "holds -inf"};
+  for (const bool to_fluid : {true, false}) {
+    pb::Envelope full = to_fluid ? full_step_to_fluid(kCells) : full_step_to_particles(kCells);
+    if (to_fluid) {
+      full.mutable_particle_to_fluid()->set_step(17);
+      full.mutable_particle_to_fluid()->set_time(0.0017);
+    } else {
+      full.mutable_fluid_to_particle()->set_step(17);
+      full.mutable_fluid_to_particle()->set_time(0.0017);
+    }
+    EXPECT_NO_THROW(check_arrays(full, kCells));
+    const auto payload = [to_fluid](pb::Envelope& e) -> google::protobuf::Message& {
+      if (to_fluid) return *e.mutable_particle_to_fluid();
+      return *e.mutable_fluid_to_particle();
+    };
+    pb::Envelope probe = full;
+    for (const std::string& field : double_arrays(payload(probe))) {
+      const google::protobuf::Message& values = payload(probe);
+      const int size =
+          values.GetReflection()->FieldSize(values, values.GetDescriptor()->FindFieldByName(field));
+      const bool vector = size == 3 * static_cast<int>(kCells);
+      for (int k = 0; k < 3; ++k) {
+        pb::Envelope broken = full;
+        set_value(payload(broken), field, vector ? 13 : 4, bad[k]);
+        EXPECT_NO_THROW(check_array_lengths(broken, kCells)) << field;
+        expect_wire_error([&] { check_arrays(broken, kCells); }, ErrorKind::NonFinite,
+                          {std::string(to_fluid ? "ParticleToFluid." : "FluidToParticle.") + field +
+                               " " + bad_name[k] + " at cell 4" + (vector ? ", component y" : ""),
+                           "(step 17, t = 0.0017 s)"});
+      }
+    }
+  }
+  const pb::Envelope mesh = full_mesh(kCells);
+  EXPECT_NO_THROW(check_arrays(mesh, kCells));
+  for (const std::string field : {"centres", "volumes", "bounds_min", "bounds_max", "gravity"}) {
+    pb::Envelope broken = mesh;
+    set_value(*broken.mutable_mesh(), field, 1, std::nan(""));
+    expect_wire_error([&] { check_finite(broken); }, ErrorKind::NonFinite,
+                      {"MeshDescription." + field + " holds nan"});
+  }
+  for (const std::string field : {"origin", "spacing"}) {
+    pb::Envelope broken = mesh;
+    set_value(*broken.mutable_mesh()->mutable_lattice(), field, 2, HUGE_VAL);
+    expect_wire_error([&] { check_finite(broken); }, ErrorKind::NonFinite,
+                      {"MeshDescription.lattice." + field + " holds +inf"});
+  }
+  EXPECT_EQ(error_code(ErrorKind::NonFinite), pb::Error::CODE_BAD_MESSAGE);
 }
 
 // Scenario: this build's Hello carries its role, program, protocol, schema hash, case hash

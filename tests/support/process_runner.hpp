@@ -2,6 +2,7 @@
 // what they write (CSV series, files). Header-only; used by the integration tests.
 #pragma once
 
+#include <dirent.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -109,6 +110,37 @@ inline std::string read_file(const std::filesystem::path& p) {
 inline void write_file(const std::filesystem::path& p, const std::string& text) {
   std::ofstream out(p, std::ios::binary | std::ios::trunc);
   out << text;
+}
+
+/// Pids of the processes whose command line (arguments joined by spaces) contains `needle`.
+inline std::vector<pid_t> pids_of(const std::string& needle) {
+  std::vector<pid_t> out;
+  DIR* d = ::opendir("/proc");
+  if (d == nullptr) return out;
+  while (dirent* e = ::readdir(d)) {
+    const pid_t pid = static_cast<pid_t>(std::atoi(e->d_name));
+    if (pid <= 0) continue;
+    std::string cmd = read_file(std::filesystem::path("/proc") / e->d_name / "cmdline");
+    for (char& c : cmd) {
+      if (c == '\0') c = ' ';
+    }
+    if (cmd.find(needle) != std::string::npos) out.push_back(pid);
+  }
+  ::closedir(d);
+  return out;
+}
+
+/// The state letter of /proc/PID/stat ('R', 'S', 'T' stopped, 'Z' zombie), or 0 if gone.
+inline char process_state(pid_t pid) {
+  const std::string stat = read_file("/proc/" + std::to_string(pid) + "/stat");
+  const std::size_t close = stat.rfind(')');
+  return close != std::string::npos && close + 2 < stat.size() ? stat[close + 2] : '\0';
+}
+
+/// True while `pid` exists and is not a zombie.
+inline bool process_alive(pid_t pid) {
+  const char s = process_state(pid);
+  return s != '\0' && s != 'Z' && s != 'X';
 }
 
 }  // namespace bedsim::test

@@ -16,6 +16,7 @@ enum class ErrorKind {
   SchemaMismatch,   ///< schema hash differs (peers built from different coupling.proto)
   CaseMismatch,     ///< case hash differs (peers were given different cases)
   ArrayLength,      ///< a field array whose length does not match the cell count
+  NonFinite,        ///< a field array holding a NaN or an infinity
   Protocol,         ///< a valid message at the wrong moment (unexpected payload, role)
   Remote,           ///< the peer sent an Error message
   Io,               ///< file or socket I/O failed (endpoint, recording)

@@ -26,6 +26,15 @@ const char* payload_name(const pb::Envelope& envelope);
 /// exactly the values the cell count requires (optional arrays may also be empty).
 void check_array_lengths(const pb::Envelope& envelope, std::uint64_t cell_count);
 
+/// Throws WireError(NonFinite) at the first NaN or infinity in the arrays of a
+/// ParticleToFluid / FluidToParticle / MeshDescription, naming the message, the field, the
+/// cell (and component), the step and the time. The diagnostics maps are not checked here
+/// (the orchestrator watches them at outputs).
+void check_finite(const pb::Envelope& envelope);
+
+/// check_array_lengths, then check_finite: what every receiver runs on a step or mesh message.
+void check_arrays(const pb::Envelope& envelope, std::uint64_t cell_count);
+
 /// Throws WireError(VersionMismatch / SchemaMismatch / CaseMismatch) if a Hello does not
 /// match ours; the message names both values and which side is which.
 void check_hello(const pb::Hello& theirs, const std::string& our_case_hash);
