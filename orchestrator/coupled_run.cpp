@@ -270,9 +270,11 @@ struct ConductorState {
 
 class CoupledRun {
  public:
-  CoupledRun(Prepared p, fs::path dir, std::string record, double record_limit_mb, bool resume)
+  CoupledRun(Prepared p, fs::path dir, std::string record, double record_limit_mb, bool resume,
+             Transport transport)
       : p_(std::move(p)), dir_(std::move(dir)), record_(std::move(record)),
-        record_limit_bytes_(record_limit_mb * 1e6), resume_(resume) {}
+        record_limit_bytes_(record_limit_mb * 1e6), resume_(resume),
+        transport_(std::move(transport)) {}
   CoupledRun(const CoupledRun&) = delete;
   CoupledRun& operator=(const CoupledRun&) = delete;
   /// Closes the hub and removes its socket directory: a run directory holds no socket once
@@ -330,6 +332,7 @@ class CoupledRun {
   std::string record_;
   double record_limit_bytes_ = 0.0;  // 0: no limit
   bool resume_;
+  Transport transport_;
   std::unique_ptr<wire::Hub> hub_;
   std::unique_ptr<wire::RecordingWriter> recorder_;
   std::optional<ChildProcess> dem_, fluid_;
@@ -446,7 +449,6 @@ void CoupledRun::record(std::uint64_t sequence, pb::Role from, pb::Role to, cons
         "the recording {} reached --record-limit {:.6g} MB at coupling step {} ({} records, {} "
         "bytes): recording stopped, the run goes on; `bedsim replay` replays what it holds",
         record_, record_limit_bytes_ / 1e6, state_.step, n, size);
-    std::cerr << "bedsim: " << msg << "\n";
     progress_.note("bedsim", msg);
     return;
   }
@@ -527,16 +529,43 @@ const pb::Envelope& CoupledRun::await(pb::Role from, pb::Envelope::PayloadCase e
 void CoupledRun::start_children() {
   const std::string bin = executable_dir();
   fs::create_directories(dir_ / "logs");
-  try {
-    sock_dir_ = private_socket_dir(dir_.string());
-  } catch (const std::runtime_error& e) {
-    throw RunFailure(3, e.what());
+  std::string endpoint = transport_.bind;
+  if (endpoint.empty()) {
+    try {
+      sock_dir_ = private_socket_dir(dir_.string());
+    } catch (const std::runtime_error& e) {
+      throw RunFailure(3, e.what());
+    }
+    endpoint = wire::ipc_endpoint(sock_dir_.string(), "hub");
   }
-  const std::string endpoint = wire::ipc_endpoint(sock_dir_.string(), "hub");
   wire::ChannelOptions ch;
   ch.heartbeat_interval_ms = p_.settings.heartbeat_interval_ms;
   ch.heartbeat_timeout_ms = p_.settings.heartbeat_timeout_ms;
+  std::vector<std::string> dem_env, fluid_env;
+  if (!transport_.keys.empty()) {
+    // The hub's key pair and the two peers' public keys; each child its own key file.
+    const fs::path k(transport_.keys);
+    try {
+      const wire::CurveKeyPair hub = wire::read_curve_key_file((k / "hub.key").string(), true);
+      ch.curve.public_key = hub.public_key;
+      ch.curve.secret_key = hub.secret_key;
+      for (const char* peer : {"dem", "fluid"}) {
+        ch.curve.authorized.push_back(
+            wire::read_curve_key_file((k / (std::string(peer) + ".pub")).string(), false).public_key);
+      }
+    } catch (const wire::WireError& e) {
+      throw RunFailure(2, e.what());
+    }
+    const std::string server = "BEDSIM_CURVE_SERVER=" + (k / "hub.pub").string();
+    dem_env = {server, "BEDSIM_CURVE_KEY=" + (k / "dem.key").string()};
+    fluid_env = {server, "BEDSIM_CURVE_KEY=" + (k / "fluid.key").string()};
+  }
   hub_ = std::make_unique<wire::Hub>(endpoint, ch);
+  // The children connect where the hub listens: a wildcard bind is reached through loopback.
+  endpoint = hub_->endpoint();
+  for (const char* any : {"tcp://0.0.0.0:", "tcp://*:"}) {
+    if (endpoint.rfind(any, 0) == 0) endpoint = "tcp://127.0.0.1:" + endpoint.substr(std::strlen(any));
+  }
   if (!record_.empty()) {
     wire::rec::RecordingHeader h;
     h.set_case_hash(p_.hash);
@@ -549,9 +578,10 @@ void CoupledRun::start_children() {
   const std::vector<std::string> dem =
       dem_command(p_.settings, bin, dir_.string(), endpoint, p_.hash,
                   resume_ ? (dir_ / "checkpoints" / ckpt / "dem.state").string() : "", p_.forced);
-  dem_.emplace("bedsim-dem", dem, (dir_ / "logs" / "dem.log").string());
+  dem_.emplace("bedsim-dem", dem, (dir_ / "logs" / "dem.log").string(), dem_env);
   FluidLaunch launch = prepare_fluid(p_.settings, p_.loaded.directory, dir_, bin, endpoint, p_.hash,
                                      resume_ ? (dir_ / "checkpoints" / ckpt / "fluid").string() : "");
+  launch.env.insert(launch.env.end(), fluid_env.begin(), fluid_env.end());
   if (!launch.argv.empty()) {
     fluid_.emplace(launch.name, launch.argv, (dir_ / "logs" / "fluid.log").string(), launch.env,
                    launch.workdir);
@@ -592,10 +622,10 @@ void CoupledRun::handshake() {
     }
     if (recorder_) record(env.sequence(), frame.from, env.receiver(), frame.bytes);
     try {
-      wire::check_hello(env.hello(), p_.hash);
+      wire::check_hello(env.hello(), p_.hash, frame.from);
     } catch (const wire::WireError& e) {
       pb::Envelope err;
-      err.mutable_error()->set_code(pb::Error::CODE_VERSION_MISMATCH);
+      err.mutable_error()->set_code(wire::error_code(e.kind()));
       err.mutable_error()->set_message(e.what());
       send(frame.from, err);
       throw RunFailure(3, fmt::format("{} refused at the handshake: {}", env.hello().program(), e.what()));
@@ -934,6 +964,9 @@ int CoupledRun::run_from_cut() {
   } catch (const RunFailure& e) {
     progress_.finish(state_.time, p_.settings.end_time);
     std::cerr << "bedsim: " << e.what() << "\n";
+    for (const std::string& r : hub_ ? hub_->refused() : std::vector<std::string>{}) {
+      std::cerr << "bedsim: the hub refused a connection " << r << "\n";
+    }
     const bool have_ckpt = fs::exists(dir_ / "checkpoints" / "latest");
     if (have_ckpt) {
       std::cerr << fmt::format("bedsim: the last checkpoint ({}) is intact: `bedsim resume {}` "
@@ -981,7 +1014,71 @@ int check_command(const RunOptions& o) {
   }
 }
 
+std::string transport_problem(const Transport& t) {
+  if (!t.bind.empty() && t.bind.rfind("tcp://", 0) != 0 && t.bind.rfind("ipc://", 0) != 0) {
+    return fmt::format("--bind {}: expected tcp://ADDRESS:PORT (PORT 0 or * for any free port) "
+                       "or ipc://PATH",
+                       t.bind);
+  }
+  if (wire::reaches_beyond_loopback(t.bind) && t.keys.empty()) {
+    return fmt::format("--bind {} listens beyond this machine: give --keys DIR (CURVE keys made "
+                       "by `bedsim keys --curve DIR`), so that only bedsim's own peers can join, "
+                       "or bind tcp://127.0.0.1:PORT",
+                       t.bind);
+  }
+  if (!t.keys.empty() && !fs::is_directory(t.keys)) {
+    return fmt::format("--keys {}: not a directory (make one with `bedsim keys --curve {}`)",
+                       t.keys, t.keys);
+  }
+  if (!t.keys.empty()) {
+    try {
+      for (const char* who : {"hub", "dem", "fluid"}) {
+        (void)wire::read_curve_key_file((fs::path(t.keys) / (std::string(who) + ".key")).string(), true);
+        (void)wire::read_curve_key_file((fs::path(t.keys) / (std::string(who) + ".pub")).string(), false);
+      }
+    } catch (const wire::WireError& e) {
+      return e.what();
+    }
+  }
+  return {};
+}
+
+int make_curve_keys(const std::string& dir) {
+  const fs::path d(dir);
+  if (fs::exists(d / "hub.key")) {
+    std::cerr << fmt::format("bedsim keys: {} holds keys already; remove it or give a new "
+                             "directory (peers started with the old keys would be refused)\n",
+                             dir);
+    return 2;
+  }
+  try {
+    std::error_code ec;
+    fs::create_directories(d, ec);
+    if (ec || ::chmod(d.c_str(), 0700) != 0) {
+      std::cerr << fmt::format("bedsim keys: cannot create {} with mode 0700\n", dir);
+      return 2;
+    }
+    for (const char* who : {"hub", "dem", "fluid"}) {
+      const wire::CurveKeyPair pair = wire::curve_keypair();
+      wire::write_curve_key_file((d / (std::string(who) + ".key")).string(), pair, false);
+      wire::write_curve_key_file((d / (std::string(who) + ".pub")).string(), pair, true);
+    }
+  } catch (const wire::WireError& e) {
+    std::cerr << "bedsim keys: " << e.what() << "\n";
+    return 2;
+  }
+  std::cout << fmt::format("bedsim keys: CURVE key pairs for the hub, the DEM and the fluid in {} "
+                           "(secret keys mode 0600); use them with bedsim run --bind "
+                           "tcp://ADDRESS:PORT --keys {}\n",
+                           dir, dir);
+  return 0;
+}
+
 int run_command(const RunOptions& o) {
+  if (const std::string problem = transport_problem(o.transport); !problem.empty()) {
+    std::cerr << "bedsim run: " << problem << "\n";
+    return 2;
+  }
   Prepared p;
   try {
     p = prepare(o);
@@ -1012,10 +1109,15 @@ int run_command(const RunOptions& o) {
                "bedsim run --force: the hard limits of bedsim check are warnings in this run "
                "(bedsim resume keeps them so)\n");
   }
-  return CoupledRun(std::move(p), dir, o.record, o.record_limit_mb, false).run();
+  return CoupledRun(std::move(p), dir, o.record, o.record_limit_mb, false, o.transport).run();
 }
 
-int resume_command(const std::string& run_dir, double end_time, int threads) {
+int resume_command(const std::string& run_dir, double end_time, int threads,
+                   const Transport& transport) {
+  if (const std::string problem = transport_problem(transport); !problem.empty()) {
+    std::cerr << "bedsim resume: " << problem << "\n";
+    return 2;
+  }
   const fs::path dir(run_dir);
   if (!fs::exists(dir / "checkpoints" / "latest")) {
     std::cerr << fmt::format("bedsim resume: {} has no checkpoint (checkpoints/latest missing)\n",
@@ -1044,7 +1146,7 @@ int resume_command(const std::string& run_dir, double end_time, int threads) {
     return e.exit_status;
   }
   if (end_time > 0.0 || threads > 0) write_text(dir / "case.resolved.toml", p.text);
-  return CoupledRun(std::move(p), dir, "", 0.0, true).run();
+  return CoupledRun(std::move(p), dir, "", 0.0, true, transport).run();
 }
 
 }  // namespace bedsim::orch

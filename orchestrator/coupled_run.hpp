@@ -18,6 +18,22 @@
 
 namespace bedsim::orch {
 
+/// Where the hub listens (docs/transport.md): empty bind, an ipc socket in the run directory;
+/// or a tcp endpoint. A tcp address beyond loopback needs `keys`, a directory of CURVE keys
+/// made by `bedsim keys --curve DIR` (hub.key, dem.key, fluid.key and their .pub files).
+struct Transport {
+  std::string bind;  // --bind ENDPOINT
+  std::string keys;  // --keys DIR
+};
+
+/// Checks a Transport before anything runs: a bind that is tcp:// or ipc://, and keys when a
+/// tcp address reaches beyond loopback. Returns the problem, or empty.
+std::string transport_problem(const Transport& t);
+
+/// `bedsim keys --curve DIR`: creates DIR (mode 0700) with a fresh key pair for the hub, the
+/// DEM and the fluid. Returns the exit status.
+int make_curve_keys(const std::string& dir);
+
 struct RunOptions {
   std::string case_file;
   std::vector<std::string> sets;  // --set KEY=VALUE, in order
@@ -29,6 +45,7 @@ struct RunOptions {
   double record_limit_mb = 0.0;   // --record-limit: stop recording past this size (0: none)
   bool force = false;             // --force: replace an existing run directory, and run a
                                   // case beyond a hard limit (warned; docs/stability.md)
+  Transport transport;            // --bind, --keys
 };
 
 /// `bedsim run`: returns the process exit status (0 done, 2 bad input, 3 a peer failed,
@@ -40,6 +57,7 @@ int check_command(const RunOptions& options);
 
 /// `bedsim resume DIR`: continues from the latest checkpoint. [in] end_time: a later end time
 /// or < 0 for the case's; threads: 0 for the case's.
-int resume_command(const std::string& run_dir, double end_time, int threads);
+int resume_command(const std::string& run_dir, double end_time, int threads,
+                   const Transport& transport);
 
 }  // namespace bedsim::orch

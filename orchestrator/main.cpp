@@ -2,11 +2,13 @@
 //
 //   bedsim run CASE [--fluid openfoam|builtin|prescribed|none] [--set KEY=VALUE]... [--out DIR]
 //                   [--end-time T] [--threads N] [--record FILE [--record-limit MB]] [--force]
+//                   [--bind tcp://ADDRESS:PORT [--keys DIR]]
 //   bedsim check CASE [--fluid ...] [--set KEY=VALUE]... [--force]
-//   bedsim resume DIR [--end-time T] [--threads N]
+//   bedsim resume DIR [--end-time T] [--threads N] [--bind ENDPOINT [--keys DIR]]
 //   bedsim replay FILE --side dem|fluid [--tolerance T] [--set KEY=VALUE]... [--out DIR]
 //   bedsim replay FILE --list
-//   bedsim keys [--markdown]
+//   bedsim keys [--markdown]             (bedsim's case keys)
+//   bedsim keys --curve DIR              (CURVE key pairs for --keys)
 #include <CLI/CLI.hpp>
 
 #include <iostream>
@@ -40,6 +42,15 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   run_cmd->add_flag("--force", run.force,
                     "Replace an existing run directory; run a case beyond a hard limit (warned)");
+  const auto add_transport_options = [](CLI::App* cmd, bedsim::orch::Transport& t) {
+    cmd->add_option("--bind", t.bind,
+                    "Where the hub listens: tcp://ADDRESS:PORT or ipc://PATH (default an ipc "
+                    "socket in the run directory)");
+    cmd->add_option("--keys", t.keys,
+                    "CURVE keys (bedsim keys --curve DIR): encrypt and authenticate the peers; "
+                    "needed for a --bind beyond loopback");
+  };
+  add_transport_options(run_cmd, run.transport);
 
   CLI::App* check_cmd = app.add_subcommand("check", "Validate a case, print models and limits; run nothing");
   add_case_options(check_cmd);
@@ -52,6 +63,8 @@ int main(int argc, char** argv) {
   resume_cmd->add_option("dir", resume_dir, "Run directory")->required()->check(CLI::ExistingDirectory);
   resume_cmd->add_option("--end-time", resume_end, "A later end time, s");
   resume_cmd->add_option("--threads", resume_threads, "DEM threads")->check(CLI::PositiveNumber);
+  bedsim::orch::Transport resume_transport;
+  add_transport_options(resume_cmd, resume_transport);
 
   bedsim::orch::ReplayOptions replay;
   CLI::App* replay_cmd = app.add_subcommand(
@@ -76,8 +89,13 @@ int main(int argc, char** argv) {
   plot_cmd->add_option("--out", plot_out, "Where to write the PNG files (default RUN/plots)");
 
   bool markdown = false;
-  CLI::App* keys_cmd = app.add_subcommand("keys", "List bedsim's own case keys");
+  std::string curve_dir;
+  CLI::App* keys_cmd =
+      app.add_subcommand("keys", "List bedsim's own case keys; or make CURVE keys (--curve DIR)");
   keys_cmd->add_flag("--markdown", markdown, "As a Markdown table");
+  keys_cmd->add_option("--curve", curve_dir,
+                       "Make CURVE key pairs for the hub, the DEM and the fluid in DIR (for "
+                       "bedsim run --keys DIR)");
 
   try {
     app.parse(argc, argv);
@@ -86,7 +104,9 @@ int main(int argc, char** argv) {
   }
   if (*run_cmd) return bedsim::orch::run_command(run);
   if (*check_cmd) return bedsim::orch::check_command(run);
-  if (*resume_cmd) return bedsim::orch::resume_command(resume_dir, resume_end, resume_threads);
+  if (*resume_cmd) {
+    return bedsim::orch::resume_command(resume_dir, resume_end, resume_threads, resume_transport);
+  }
   if (*replay_cmd) return bedsim::orch::replay_command(replay);
   if (*plot_cmd) {
     std::vector<std::string> command = {"/usr/bin/python3", bedsim::orch::executable_dir() + "/bedsim_plot.py"};
@@ -103,6 +123,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (*keys_cmd) {
+    if (!curve_dir.empty()) return bedsim::orch::make_curve_keys(curve_dir);
     if (markdown) {
       std::cout << bedsim::config::markdown(bedsim::orch::orchestrator_keys(), "Orchestrator keys (bedsim)");
     } else {

@@ -432,7 +432,7 @@ void Replayer::expect(const pb::Envelope& recorded) {
   }
   if (recorded.payload_case() == pb::Envelope::kHello) {
     try {
-      wire::check_hello(live.hello(), hash_);
+      wire::check_hello(live.hello(), hash_, live_);
     } catch (const wire::WireError& e) {
       throw ReplayStop(3, fmt::format("{} refused at the handshake: {}", live_name(), e.what()));
     }

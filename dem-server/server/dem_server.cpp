@@ -173,6 +173,16 @@ int DemServer::run() {
     return 2;
   } catch (const wire::WireError& e) {
     spdlog::error("wire: {}", e.what());
+    const bool link_lost = e.kind() == wire::ErrorKind::PeerGone ||
+                           e.kind() == wire::ErrorKind::Timeout ||
+                           e.kind() == wire::ErrorKind::Refused;
+    if (peer_ && !link_lost) {
+      // A bad message (its length, a non-finite value, the protocol): tell the hub what.
+      pb::Envelope& env = envelope();
+      env.mutable_error()->set_code(wire::error_code(e.kind()));
+      env.mutable_error()->set_message(std::string("bedsim-dem: ") + e.what());
+      try { peer_->send(env, pb::ROLE_ORCHESTRATOR); } catch (const std::exception&) {}
+    }
     return e.kind() == wire::ErrorKind::PeerGone ? 4 : 5;
   } catch (const ServerError& e) {
     spdlog::error("{}", e.what());
@@ -228,7 +238,7 @@ void DemServer::handshake() {
     throw ServerError(pb::Error::CODE_BAD_MESSAGE, 3,
                       std::string("expected the hub's Hello, got ") + wire::payload_name(in_));
   }
-  wire::check_hello(in_.hello(), opt_.case_hash);
+  wire::check_hello(in_.hello(), opt_.case_hash, pb::ROLE_ORCHESTRATOR);
 }
 
 void DemServer::receive_mesh() {

@@ -176,7 +176,7 @@ int serve(const Options& o) {
           std::string("bedsim-fluid sent its Hello and expected the hub's, got a '") +
           wire::payload_name(in) + "' message");
     }
-    wire::check_hello(in.hello(), o.case_hash);
+    wire::check_hello(in.hello(), o.case_hash, pb::ROLE_ORCHESTRATOR);
     control_out.Clear();
     fill_mesh(s, *control_out.mutable_mesh());
     peer->send(control_out, pb::ROLE_DEM);

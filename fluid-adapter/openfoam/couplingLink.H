@@ -130,7 +130,12 @@ public:
                     " own (docs/protocol.md)"
                 );
             }
-            ::bedsim::wire::check_hello(in_.hello(), caseHash_);
+            ::bedsim::wire::check_hello
+            (
+                in_.hello(),
+                caseHash_,
+                ::bedsim::wire::pb::ROLE_ORCHESTRATOR
+            );
         }
 
         //- The envelope for Hello/MeshDescription/Ack/Error (cleared)

@@ -65,7 +65,7 @@ int serve(const Options& o) {
     const auto wait = std::chrono::milliseconds(3600 * 1000);
     peer.receive(in, wait);
     if (in.payload_case() != pb::Envelope::kHello) throw std::runtime_error("expected the hub's Hello");
-    wire::check_hello(in.hello(), o.case_hash);
+    wire::check_hello(in.hello(), o.case_hash, pb::ROLE_ORCHESTRATOR);
     out.Clear();
     fill_mesh(g, *out.mutable_mesh());
     const std::size_t n = out.mesh().cell_count();

@@ -29,6 +29,8 @@ const char* to_string(ErrorKind kind) {
       return "io";
     case ErrorKind::Corrupt:
       return "corrupt";
+    case ErrorKind::Refused:
+      return "refused";
   }
   return "unknown";
 }

@@ -12,6 +12,7 @@
 
 #include "bedsim/wire/channel.hpp"
 #include "codec.hpp"
+#include "curve.hpp"
 #include "zmq_socket.hpp"
 
 namespace bedsim::wire {
@@ -58,6 +59,17 @@ struct Hub::Impl {
         router(context, ZMQ_ROUTER),
         monitor(context, router, ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_DISCONNECTED) {
     detail::configure(router, options);
+    if (reaches_beyond_loopback(requested) && !options.curve.enabled()) {
+      throw WireError(ErrorKind::Io,
+                      "the hub would listen on " + requested +
+                          ", beyond this machine, without authentication: anyone who reaches "
+                          "the port could join the run; give CURVE keys (bedsim keys --curve "
+                          "DIR, then --keys DIR) or bind a loopback address (tcp://127.0.0.1:PORT)");
+    }
+    if (options.curve.enabled()) {
+      zap = std::make_unique<detail::ZapHandler>(context, options.curve.authorized);
+      detail::make_curve_server(router, options.curve);
+    }
     // A send to a peer that is not (or no longer) connected fails with EHOSTUNREACH instead
     // of being dropped silently.
     router.set(ZMQ_ROUTER_MANDATORY, 1, "ZMQ_ROUTER_MANDATORY");
@@ -73,6 +85,8 @@ struct Hub::Impl {
   // termination returns every buffer still in flight; the monitor stops before its socket.
   ChannelOptions options;
   detail::SendBuffers buffers;
+  // Joined after the context's termination has ended its thread (curve.hpp).
+  std::unique_ptr<detail::ZapHandler> zap;
   detail::Context context;
   detail::Socket router;
   detail::Monitor monitor;
@@ -280,6 +294,10 @@ Hub::~Hub() = default;
 
 const std::string& Hub::endpoint() const {
   return impl_->endpoint;
+}
+
+std::vector<std::string> Hub::refused() const {
+  return impl_->zap ? impl_->zap->refused() : std::vector<std::string>{};
 }
 
 Frame Hub::receive(std::chrono::milliseconds timeout) {

@@ -284,8 +284,16 @@ pb::Error::Code error_code(ErrorKind kind) {
   }
 }
 
-void check_hello(const pb::Hello& theirs, const std::string& our_case_hash) {
+void check_hello(const pb::Hello& theirs, const std::string& our_case_hash,
+                 pb::Role expected_role) {
   const std::string who = peer_label(theirs.role());
+  if (expected_role != pb::ROLE_UNSPECIFIED && theirs.role() != expected_role) {
+    throw WireError(ErrorKind::Protocol,
+                    std::string("a peer connected as '") + role_name(expected_role) +
+                        "' announces the role '" + role_name(theirs.role()) + "' in its Hello (" +
+                        theirs.program() + ", pid " + std::to_string(theirs.pid()) +
+                        "): a process started for another role, or not one of this run's");
+  }
   if (theirs.protocol_version() != kProtocolVersion) {
     throw WireError(ErrorKind::VersionMismatch,
                     who + " speaks protocol " + std::to_string(theirs.protocol_version()) +

@@ -8,6 +8,7 @@
 
 #include "bedsim/wire/channel.hpp"
 #include "codec.hpp"
+#include "curve.hpp"
 #include "zmq_socket.hpp"
 
 namespace bedsim::wire {
@@ -18,7 +19,9 @@ struct Peer::Impl {
         role(peer_role),
         endpoint(hub_endpoint),
         dealer(context, ZMQ_DEALER),
-        monitor(context, dealer, ZMQ_EVENT_CONNECTED | ZMQ_EVENT_DISCONNECTED) {
+        monitor(context, dealer,
+                ZMQ_EVENT_CONNECTED | ZMQ_EVENT_DISCONNECTED | ZMQ_EVENT_HANDSHAKE_FAILED_AUTH |
+                    ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL) {
     if (role != pb::ROLE_DEM && role != pb::ROLE_FLUID) {
       throw WireError(ErrorKind::Protocol, std::string("a peer is 'dem' or 'fluid', not '") +
                                                role_name(role) +
@@ -26,6 +29,8 @@ struct Peer::Impl {
     }
     detail::configure(dealer, options);
     dealer.set(ZMQ_ROUTING_ID, std::string(role_name(role)), "ZMQ_ROUTING_ID");
+    if (!options.curve.enabled()) options.curve = curve_from_environment();
+    if (options.curve.enabled()) detail::make_curve_client(dealer, options.curve);
     if (zmq_connect(dealer.get(), endpoint.c_str()) != 0) {
       detail::throw_zmq(ErrorKind::Io, std::string("the ") + role_name(role) +
                                            " peer cannot connect to " + endpoint);
@@ -46,6 +51,7 @@ struct Peer::Impl {
   std::string joined;  // a multi-frame message, joined; its capacity is reused
   std::uint64_t sequence = 0;
   bool ever_connected = false;
+  int refused = 0;  // the handshake-failure event, once the hub refused this peer
   // Sticky: messages in flight when the connection dropped are lost, so the exchange cannot
   // go on even if ZeroMQ reconnects to a hub at the same endpoint.
   bool gone = false;
@@ -55,7 +61,25 @@ struct Peer::Impl {
     while (monitor.next(event)) {
       if (event.event == ZMQ_EVENT_CONNECTED) ever_connected = true;
       if (event.event == ZMQ_EVENT_DISCONNECTED && ever_connected) gone = true;
+      if (event.event == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH ||
+          event.event == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL) {
+        refused = event.event;
+      }
     }
+    if (refused != 0) throw_refused();
+  }
+
+  [[noreturn]] void throw_refused() const {
+    const bool auth = refused == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH;
+    throw WireError(ErrorKind::Refused,
+                    std::string("the hub at ") + endpoint + " refused the " + role_name(role) +
+                        " peer's " +
+                        (auth ? "CURVE key: it is not among the hub's authorized keys (or "
+                                "BEDSIM_CURVE_SERVER names another hub's public key)"
+                              : "handshake: the hub and this peer disagree on security (one "
+                                "uses CURVE, the other not; set BEDSIM_CURVE_KEY and "
+                                "BEDSIM_CURVE_SERVER)") +
+                        "; this process should exit");
   }
 
   [[noreturn]] void throw_gone() const {

@@ -7,17 +7,18 @@
 #include <cstdlib>
 #include <string>
 
-#include <google/protobuf/stubs/logging.h>
 #include <google/protobuf/util/field_comparator.h>
 #include <google/protobuf/util/message_differencer.h>
 
 #include "bedsim/wire/channel.hpp"
 #include "bedsim/wire/message.hpp"
+#include "fuzz_support.hpp"
 
 namespace {
 
 namespace wire = bedsim::wire;
 namespace pb = bedsim::wire::pb;
+namespace fuzz = bedsim::fuzz;
 
 std::uint64_t announced_cells(const pb::Envelope& e) {
   switch (e.payload_case()) {
@@ -32,21 +33,9 @@ std::uint64_t announced_cells(const pb::Envelope& e) {
   }
 }
 
-void expect(const wire::WireError& e, std::initializer_list<wire::ErrorKind> kinds) {
-  for (wire::ErrorKind k : kinds) {
-    if (e.kind() == k) return;
-  }
-  std::abort();  // a kind this path does not document
-}
+using fuzz::expect;
 
 }  // namespace
-
-// Protobuf logs every string field that is not UTF-8 before the parse fails: quiet here.
-extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
-  google::protobuf::SetLogHandler(
-      [](google::protobuf::LogLevel, const char*, int, const std::string&) {});
-  return 0;
-}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static pb::Envelope envelope;

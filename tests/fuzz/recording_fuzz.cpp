@@ -4,15 +4,13 @@
 // record's message Malformed or VersionMismatch.
 #include <cstddef>
 #include <cstdint>
-#include <cstdlib>
 #include <fstream>
 #include <string>
 #include <unistd.h>
 
-#include <google/protobuf/stubs/logging.h>
-
 #include "bedsim/wire/channel.hpp"
 #include "bedsim/wire/recording.hpp"
+#include "fuzz_support.hpp"
 
 namespace {
 
@@ -25,13 +23,6 @@ const std::string& scratch_file() {
 }
 
 }  // namespace
-
-// Protobuf logs every string field that is not UTF-8 before the parse fails: quiet here.
-extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
-  google::protobuf::SetLogHandler(
-      [](google::protobuf::LogLevel, const char*, int, const std::string&) {});
-  return 0;
-}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   {
@@ -46,17 +37,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       try {
         wire::parse_envelope(record.message(), envelope);
       } catch (const wire::WireError& e) {
-        if (e.kind() != wire::ErrorKind::Malformed &&
-            e.kind() != wire::ErrorKind::VersionMismatch) {
-          std::abort();
-        }
+        bedsim::fuzz::expect(e, {wire::ErrorKind::Malformed, wire::ErrorKind::VersionMismatch});
       }
     }
   } catch (const wire::WireError& e) {
-    if (e.kind() != wire::ErrorKind::Io && e.kind() != wire::ErrorKind::Corrupt &&
-        e.kind() != wire::ErrorKind::VersionMismatch) {
-      std::abort();
-    }
+    bedsim::fuzz::expect(
+        e, {wire::ErrorKind::Io, wire::ErrorKind::Corrupt, wire::ErrorKind::VersionMismatch});
   }
   return 0;
 }

@@ -74,7 +74,8 @@ TEST(Names, ErrorKindsHaveDistinctNames) {
                                         ErrorKind::SchemaMismatch, ErrorKind::CaseMismatch,
                                         ErrorKind::ArrayLength,    ErrorKind::Protocol,
                                         ErrorKind::Remote,         ErrorKind::Io,
-                                        ErrorKind::Corrupt,        ErrorKind::NonFinite};
+                                        ErrorKind::Corrupt,        ErrorKind::NonFinite,
+                                        ErrorKind::Refused};
   std::set<std::string> names;
   for (ErrorKind k : kinds) names.insert(to_string(k));
   EXPECT_EQ(names.size(), kinds.size());
@@ -298,7 +299,8 @@ TEST(Hello, FilledForThisBuildAndAccepted) {
 
 // Scenario: a fluid peer from another protocol, schema or case is refused with the specific
 // kind and a message naming both values; with everything wrong, the protocol is reported
-// first (then schema, then case), since the others mean nothing across protocols.
+// first (then schema, then case), since the others mean nothing across protocols. A Hello whose
+// role is not the one its sender connected as is a protocol error.
 TEST(Hello, MismatchesRefusedInOrder) {
   pb::Hello ours;
   fill_hello(ours, pb::ROLE_FLUID, "bedsimFoam", "case-1");
@@ -324,6 +326,13 @@ TEST(Hello, MismatchesRefusedInOrder) {
                     {"fluid peer", "case-2", "case-1"});
   h.set_role(pb::ROLE_DEM);
   expect_wire_error([&] { check_hello(h, "case-1"); }, ErrorKind::CaseMismatch, {"dem peer"});
+
+  // A process connected as the fluid that announces itself as the DEM.
+  h = ours;
+  EXPECT_NO_THROW(check_hello(h, "case-1", pb::ROLE_FLUID));
+  h.set_role(pb::ROLE_DEM);
+  expect_wire_error([&] { check_hello(h, "case-1", pb::ROLE_FLUID); }, ErrorKind::Protocol,
+                    {"connected as 'fluid' announces the role 'dem'", "bedsimFoam"});
 }
 
 }  // namespace

@@ -20,12 +20,51 @@
 
 namespace bedsim::wire {
 
+/// CURVE security (CurveZMQ: every connection encrypted, and each end proves it holds the
+/// secret key of a public key the other end knows). Keys are Z85 text, 40 characters.
+/// docs/transport.md, "Security".
+struct CurveSettings {
+  std::string public_key;               ///< this socket's key pair
+  std::string secret_key;
+  std::string server_key;               ///< a peer's: the hub's public key
+  std::vector<std::string> authorized;  ///< the hub's: the peers' public keys it lets in
+  bool enabled() const { return !secret_key.empty(); }
+};
+
 struct ChannelOptions {
   int heartbeat_interval_ms = 1000;  ///< ZMQ_HEARTBEAT_IVL
   int heartbeat_timeout_ms = 5000;   ///< ZMQ_HEARTBEAT_TIMEOUT (and TTL)
   int linger_ms = 2000;              ///< ZMQ_LINGER: finite, so the last reply is delivered
   int poll_slice_ms = 50;            ///< receives poll in slices of this length
+  /// None by default. A hub that binds beyond loopback requires it; a Peer left without it
+  /// takes it from the environment (curve_from_environment).
+  CurveSettings curve;
 };
+
+/// A fresh CURVE key pair (zmq_curve_keypair). Throws Io if libzmq was built without CURVE.
+struct CurveKeyPair {
+  std::string public_key;
+  std::string secret_key;
+};
+CurveKeyPair curve_keypair();
+
+/// Writes a key file: the public key, and the secret key unless `public_only` (mode 0600 for
+/// a file with a secret, 0644 without). Throws Io naming the file.
+void write_curve_key_file(const std::string& path, const CurveKeyPair& keys, bool public_only);
+/// Reads a key file written by write_curve_key_file. With `need_secret`, the file must hold
+/// the secret key and be private to its owner (no group or other permission bits, like an
+/// ssh key). Throws Io naming the file and what is wrong.
+CurveKeyPair read_curve_key_file(const std::string& path, bool need_secret);
+
+/// A Peer's CURVE settings from the environment: BEDSIM_CURVE_KEY names its key file (public
+/// and secret), BEDSIM_CURVE_SERVER the hub's public key file. Both or neither; none: CURVE
+/// off. bedsim sets them for the processes it starts; a peer started by hand sets them too.
+/// Throws Io for one without the other or an unreadable file.
+CurveSettings curve_from_environment();
+
+/// True for a tcp endpoint whose address is not a loopback one (127.0.0.0/8, ::1, localhost):
+/// "*" and 0.0.0.0 listen on every interface. ipc and inproc endpoints never leave the host.
+bool reaches_beyond_loopback(const std::string& endpoint);
 
 /// Endpoint helpers. ipc endpoints live in a private directory (created with mode 0700);
 /// tcp endpoints bind to 127.0.0.1 unless an address is given.
@@ -44,8 +83,10 @@ struct Frame {
 class Hub {
  public:
   /// Binds `endpoint`. For tcp with port 0 the bound endpoint is reported by endpoint().
-  /// Throws Io if it cannot bind, or if an ipc endpoint's socket file exists already (a
-  /// second bind would take it over from a hub still there).
+  /// Throws Io if it cannot bind, if an ipc endpoint's socket file exists already (a
+  /// second bind would take it over from a hub still there), or if a tcp endpoint reaches
+  /// beyond loopback without options.curve (an unauthenticated hub open to the network).
+  /// With options.curve the hub is a CURVE server that lets in only the authorized keys.
   Hub(const std::string& endpoint, ChannelOptions options = {});
   ~Hub();
   Hub(const Hub&) = delete;
@@ -73,6 +114,10 @@ class Hub {
 
   /// True once the peer has sent at least one message and has not disconnected since.
   bool connected(pb::Role role) const;
+
+  /// The connections refused by CURVE authentication so far, one line each (the address and
+  /// the public key offered, or the mechanism): for the hub's owner to report.
+  std::vector<std::string> refused() const;
 
  private:
   struct Impl;

@@ -21,6 +21,7 @@ enum class ErrorKind {
   Remote,           ///< the peer sent an Error message
   Io,               ///< file or socket I/O failed (endpoint, recording)
   Corrupt,          ///< a recording that is truncated or whose checksum does not match
+  Refused,          ///< the other end refused the CURVE handshake (keys not authorized)
 };
 
 /// Short name of an error kind, e.g. "timeout", for messages and tests.

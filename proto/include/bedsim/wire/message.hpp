@@ -36,8 +36,11 @@ void check_finite(const pb::Envelope& envelope);
 void check_arrays(const pb::Envelope& envelope, std::uint64_t cell_count);
 
 /// Throws WireError(VersionMismatch / SchemaMismatch / CaseMismatch) if a Hello does not
-/// match ours; the message names both values and which side is which.
-void check_hello(const pb::Hello& theirs, const std::string& our_case_hash);
+/// match ours; the message names both values and which side is which. With `expected_role`
+/// (the role the sender connected as: its routing id at the hub, the orchestrator at a peer),
+/// a Hello announcing another role is Protocol.
+void check_hello(const pb::Hello& theirs, const std::string& our_case_hash,
+                 pb::Role expected_role = pb::ROLE_UNSPECIFIED);
 
 /// The Error code a peer sends for a wire failure of this kind (a version, schema or case
 /// mismatch by name; a malformed, wrongly sized or out-of-order message: CODE_BAD_MESSAGE;
