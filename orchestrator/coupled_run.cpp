@@ -730,27 +730,35 @@ void CoupledRun::checkpoint() {
   phase_ = fmt::format("writing the checkpoint of step {}", state_.step);
   const fs::path name = fmt::format("step-{:010d}", state_.step);
   const fs::path dir = dir_ / "checkpoints" / name;
-  fs::create_directories(dir / "fluid");
-  for (pb::Role r : {pb::ROLE_DEM, pb::ROLE_FLUID}) {
-    if (r == pb::ROLE_FLUID && !fluid_process_) continue;
-    pb::Envelope env;
-    pb::Control& c = *env.mutable_control();
-    c.set_kind(pb::Control::KIND_CHECKPOINT);
-    c.set_step(state_.step);
-    c.set_time(state_.time);
-    c.set_path((r == pb::ROLE_DEM ? dir : dir / "fluid").string());
-    send(r, env);
-    await(r, pb::Envelope::kAck);
-  }
-  state_.wall_seconds = wall_before_ + std::chrono::duration<double>(Clock::now() - started_).count();
-  write_text(dir / "f2p.bin", held_f2p_);
-  state_.f2p_size = held_f2p_.size();
-  state_.f2p_crc = wire::crc32(held_f2p_);
-  write_text(dir / "conductor.state", state_.to_text());
   // The checkpoint counts only once `latest` names it: a crash before leaves the previous one.
   const std::string previous = fs::exists(dir_ / "checkpoints" / "latest")
                                    ? read_text(dir_ / "checkpoints" / "latest")
                                    : std::string();
+  try {
+    fs::create_directories(dir / "fluid");
+    for (pb::Role r : {pb::ROLE_DEM, pb::ROLE_FLUID}) {
+      if (r == pb::ROLE_FLUID && !fluid_process_) continue;
+      pb::Envelope env;
+      pb::Control& c = *env.mutable_control();
+      c.set_kind(pb::Control::KIND_CHECKPOINT);
+      c.set_step(state_.step);
+      c.set_time(state_.time);
+      c.set_path((r == pb::ROLE_DEM ? dir : dir / "fluid").string());
+      send(r, env);
+      await(r, pb::Envelope::kAck);
+    }
+    state_.wall_seconds =
+        wall_before_ + std::chrono::duration<double>(Clock::now() - started_).count();
+    write_text(dir / "f2p.bin", held_f2p_);
+    state_.f2p_size = held_f2p_.size();
+    state_.f2p_crc = wire::crc32(held_f2p_);
+    write_text(dir / "conductor.state", state_.to_text());
+  } catch (...) {
+    // Not written whole, so never named: what it holds goes (on a full disk, the space).
+    std::error_code ec;
+    if (name.string() != previous) fs::remove_all(dir, ec);
+    throw;
+  }
   write_text(dir_ / "checkpoints" / "latest", name.string());
   // Keep the latest two.
   for (const auto& entry : fs::directory_iterator(dir_ / "checkpoints")) {

@@ -20,8 +20,8 @@ struct Peer::Impl {
         endpoint(hub_endpoint),
         dealer(context, ZMQ_DEALER),
         monitor(context, dealer,
-                ZMQ_EVENT_CONNECTED | ZMQ_EVENT_DISCONNECTED | ZMQ_EVENT_HANDSHAKE_FAILED_AUTH |
-                    ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL) {
+                ZMQ_EVENT_HANDSHAKE_SUCCEEDED | ZMQ_EVENT_DISCONNECTED |
+                    ZMQ_EVENT_HANDSHAKE_FAILED_AUTH | ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL) {
     if (role != pb::ROLE_DEM && role != pb::ROLE_FLUID) {
       throw WireError(ErrorKind::Protocol, std::string("a peer is 'dem' or 'fluid', not '") +
                                                role_name(role) +
@@ -52,6 +52,7 @@ struct Peer::Impl {
   std::uint64_t sequence = 0;
   bool ever_connected = false;
   int refused = 0;  // the handshake-failure event, once the hub refused this peer
+  int closed_in_handshake = 0;  // connections the hub closed before the handshake completed
   // Sticky: messages in flight when the connection dropped are lost, so the exchange cannot
   // go on even if ZeroMQ reconnects to a hub at the same endpoint.
   bool gone = false;
@@ -59,8 +60,17 @@ struct Peer::Impl {
   void drain_events() {
     detail::Monitor::Event event;
     while (monitor.next(event)) {
-      if (event.event == ZMQ_EVENT_CONNECTED) ever_connected = true;
-      if (event.event == ZMQ_EVENT_DISCONNECTED && ever_connected) gone = true;
+      // Connected once the ZMTP handshake (security included) completed, not at the TCP
+      // connect: a hub that closes connections during the handshake refuses this peer (a
+      // mechanism mismatch does not always reach the client as HANDSHAKE_FAILED_PROTOCOL).
+      if (event.event == ZMQ_EVENT_HANDSHAKE_SUCCEEDED) ever_connected = true;
+      if (event.event == ZMQ_EVENT_DISCONNECTED) {
+        if (ever_connected) {
+          gone = true;
+        } else if (++closed_in_handshake >= 2) {
+          refused = ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL;
+        }
+      }
       if (event.event == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH ||
           event.event == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL) {
         refused = event.event;

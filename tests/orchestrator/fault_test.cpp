@@ -230,7 +230,8 @@ class SmallDisk {
 // Scenario: the run directory is on a disk that fills up during the run (a 700 KiB tmpfs: the
 // first checkpoint, about 400 kB, fits; the second does not). bedsim must stop with exit 3 and
 // a message that names the file it could not write and the system's reason (no space), say that
-// the last checkpoint is intact, and that checkpoint must be whole: the run directory copied to
+// the last checkpoint is intact, remove the checkpoint it could not finish, and the one it names
+// must be whole: the run directory copied to
 // a disk with room (as a user would) resumes to the uninterrupted run's results, byte for byte.
 TEST_F(Faults, DiskFullStopsWithAClearErrorAndKeepsTheCheckpoint) {
   TempDir tmp;
@@ -246,6 +247,13 @@ TEST_F(Faults, DiskFullStopsWithAClearErrorAndKeepsTheCheckpoint) {
                            out.string()))
       << full.output;
   ASSERT_TRUE(contains(full.output, "is intact: `bedsim resume")) << full.output;
+  // The checkpoint that did not fit is gone (its space with it); the one `latest` names stays.
+  std::vector<std::string> kept;
+  for (const auto& e : fs::directory_iterator(out / "checkpoints")) {
+    if (e.is_directory()) kept.push_back(e.path().filename().string());
+  }
+  ASSERT_EQ(kept.size(), 1u);
+  EXPECT_EQ(kept[0], read_file(out / "checkpoints" / "latest"));
   const fs::path copy = tmp.path() / "copy";
   copy_run(out, copy);
   const ProcessResult resumed = run_process({bin("bedsim"), "resume", copy.string()}, 300);
