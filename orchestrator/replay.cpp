@@ -259,6 +259,7 @@ class Replayer {
   std::map<std::string, std::uint64_t> compared_;
   bool stopped_ = false;
   bool mesh_acked_ = false;
+  bool late_taken_ = false;  // the frames of a live side that exited were waited for
   Clock::time_point last_note_ = Clock::now();
 };
 
@@ -376,6 +377,17 @@ const pb::Envelope& Replayer::await_live(const std::string& expecting) {
     } catch (const wire::WireError& e) {
       if (e.kind() != wire::ErrorKind::Timeout && e.kind() != wire::ErrorKind::PeerGone) throw;
       if (const auto st = child_->poll()) {
+        // What it sent just before it exited (an Error naming the bad value) goes first: its
+        // frames may still be on their way when its exit is reaped. Once, half a second.
+        if (!late_taken_) {
+          late_taken_ = true;
+          try {
+            frame = hub_->receive(std::chrono::milliseconds(500));
+            wire::parse_envelope(frame.bytes, live_env_);
+            if (frame.from == live_ && !live_env_.has_progress()) return live_env_;
+          } catch (const wire::WireError&) {
+          }
+        }
         throw ReplayStop(3, fmt::format("{} (pid {}) {} while the replay waited for its {} "
                                         "(record {}); its last log lines ({}):\n{}",
                                         child_->name(), child_->pid(), st->describe(), expecting,

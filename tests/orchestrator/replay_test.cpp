@@ -110,8 +110,8 @@ TEST(Replay, APerturbedNusseltCorrelationIsCaughtAtStepOneInTheHeatCoefficient) 
 // Scenario: the OpenFOAM recording with a NaN written into the gas temperature of cell 5 of the
 // FluidToParticle of coupling step 3 (the record rewritten with a valid CRC, as a diverged
 // fluid solver would have sent it). The live bedsim-dem must refuse that message before it
-// steps: the replay stops (not 0) with a message that names bedsim-dem, the field, the cell
-// and the step.
+// steps: the replay stops (exit 1) with its Error, which names the field, the cell and the
+// step.
 TEST(Replay, ANonFiniteGasTemperatureStopsTheDemNamingFieldCellAndStep) {
   TempDir tmp;
   const fs::path tampered = tmp.path() / "nan.rec";
@@ -135,9 +135,10 @@ TEST(Replay, ANonFiniteGasTemperatureStopsTheDemNamingFieldCellAndStep) {
   }
   const ProcessResult r = run_process(
       {bin("bedsim"), "replay", tampered.string(), "--side", "dem", "--out", tmp.str("replay")}, 300);
-  // bedsim-dem answers with an Error naming the value (the replay: "divergence ... reports an
-  // error", 1) and exits (were its exit seen first: "a live side failed", 3).
-  EXPECT_TRUE(r.exit_code == 1 || r.exit_code == 3) << r.exit_code << "\n" << r.output;
+  // bedsim-dem answers with an Error naming the value, then exits; the replay takes the Error
+  // first (a live side's last frames before its exit status): a divergence, exit 1.
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_TRUE(contains(r.output, "reports an error: bedsim-dem: FluidToParticle")) << r.output;
   EXPECT_TRUE(contains(r.output, "FluidToParticle.temperature holds nan at cell 5 (step 3"))
       << r.output;
   EXPECT_TRUE(contains(r.output, "bedsim-dem")) << r.output;
