@@ -1082,6 +1082,27 @@ int make_curve_keys(const std::string& dir) {
   return 0;
 }
 
+CheckedCase check_case(const RunOptions& o) {
+  try {
+    const Prepared p = prepare(o);
+    return {p.settings.name, p.text};
+  } catch (const config::CaseError& e) {
+    throw CaseProblem(2, e.what());
+  } catch (const RunFailure& e) {
+    throw CaseProblem(e.exit_status, e.what());
+  }
+}
+
+void write_file_atomically(const std::string& path, const std::string& text) {
+  try {
+    write_text(path, text);
+  } catch (const RunFailure& e) {
+    throw std::runtime_error(e.what());
+  }
+}
+
+std::string json_quoted(const std::string& s) { return json_string(s); }
+
 int run_command(const RunOptions& o) {
   if (const std::string problem = transport_problem(o.transport); !problem.empty()) {
     std::cerr << "bedsim run: " << problem << "\n";

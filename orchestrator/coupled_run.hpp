@@ -13,6 +13,7 @@
 // FluidToParticle(k) to the DEM and continues: the results equal an uninterrupted run's.
 #pragma once
 
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -54,6 +55,27 @@ int run_command(const RunOptions& options);
 
 /// `bedsim check`: validates and reports; runs nothing. Returns 0 or 2.
 int check_command(const RunOptions& options);
+
+/// A case as `bedsim run` would run it (the file, its --set overrides, --fluid, --end-time,
+/// --threads), checked by the orchestrator and both owners; nothing is written or started.
+struct CheckedCase {
+  std::string name;      // case.name
+  std::string resolved;  // the resolved case text (what the peers would read)
+};
+/// Why a case cannot run: the message names the file and the key; exit_status is what `bedsim
+/// run` would return (2 bad input).
+struct CaseProblem : std::runtime_error {
+  CaseProblem(int status, const std::string& m) : std::runtime_error(m), exit_status(status) {}
+  int exit_status;
+};
+/// Throws CaseProblem.
+CheckedCase check_case(const RunOptions& options);
+
+/// Writes `text` to `path` atomically (a temporary beside it, fsync, rename, fsync of the
+/// directory). Throws std::runtime_error naming the file and the system's reason.
+void write_file_atomically(const std::string& path, const std::string& text);
+/// `s` as a JSON string literal, quotes included.
+std::string json_quoted(const std::string& s);
 
 /// `bedsim resume DIR`: continues from the latest checkpoint. [in] end_time: a later end time
 /// or < 0 for the case's; threads: 0 for the case's.

@@ -7,6 +7,8 @@
 //   bedsim resume DIR [--end-time T] [--threads N] [--bind ENDPOINT [--keys DIR]]
 //   bedsim replay FILE --side dem|fluid [--tolerance T] [--set KEY=VALUE]... [--out DIR]
 //   bedsim replay FILE --list
+//   bedsim sweep CASE --vary KEY[+KEY...]=V1,V2,... [--vary ...] [--grid] [--out DIR] [--fluid B]
+//                [--set KEY=VALUE]... [--end-time T] [--threads N] [--force] [--no-plot]
 //   bedsim keys [--markdown]             (bedsim's case keys)
 //   bedsim keys --curve DIR              (CURVE key pairs for --keys)
 #include <CLI/CLI.hpp>
@@ -17,6 +19,7 @@
 #include "coupled_run.hpp"
 #include "process.hpp"
 #include "replay.hpp"
+#include "sweep.hpp"
 
 #include <unistd.h>
 
@@ -82,11 +85,39 @@ int main(int argc, char** argv) {
   replay_cmd->add_option("--threads", replay.threads, "DEM threads (default the recorded case's)")
       ->check(CLI::PositiveNumber);
 
+  bedsim::orch::SweepOptions sweep;
+  CLI::App* sweep_cmd = app.add_subcommand(
+      "sweep", "Run a case at several values of some of its keys (one at a time, or --grid), then plot");
+  sweep_cmd->add_option("case", sweep.base.case_file, "Case file (TOML)")->required()->check(CLI::ExistingFile);
+  sweep_cmd->add_option("--vary", sweep.varies,
+                        "KEY=V1,V2,... (TOML values; KEY1+KEY2=... sets both to each value)")
+      ->required();
+  sweep_cmd->add_flag("--grid", sweep.grid, "Run every combination of the --vary values (default: one key at a time)");
+  sweep_cmd->add_option("--out", sweep.base.out_dir, "Sweep directory (default runs/<case name>-sweep)");
+  sweep_cmd->add_option("--fluid", sweep.base.fluid, "Fluid backend: openfoam, builtin, prescribed or none")
+      ->check(CLI::IsMember({"openfoam", "builtin", "prescribed", "none"}));
+  sweep_cmd->add_option("--set", sweep.base.sets, "Override a case key in every point, KEY=VALUE");
+  sweep_cmd->add_option("--end-time", sweep.base.end_time, "Simulated end time of every point, s");
+  sweep_cmd->add_option("--threads", sweep.base.threads, "DEM threads")->check(CLI::PositiveNumber);
+  sweep_cmd->add_flag("--force", sweep.force, "Replace a different sweep (or anything else) in --out");
+  bool sweep_no_plot = false;
+  sweep_cmd->add_flag("--no-plot", sweep_no_plot, "Do not plot at the end");
+
   std::vector<std::string> plot_dirs;
   std::string plot_out;
-  CLI::App* plot_cmd = app.add_subcommand("plot", "PNG charts of a run (several runs: overlaid)");
+  CLI::App* plot_cmd = app.add_subcommand("plot", "PNG charts of a run (several runs, or a sweep: overlaid)");
   plot_cmd->add_option("dirs", plot_dirs, "Run directories")->required()->check(CLI::ExistingDirectory);
   plot_cmd->add_option("--out", plot_out, "Where to write the PNG files (default RUN/plots)");
+  std::string plot_times, plot_experiment;
+  bool plot_no_images = false;
+  plot_cmd->add_option("--times", plot_times,
+                       "Snapshot times for the profiles and bed images, s: T1,T2,... (default every "
+                       "snapshot, at most 6)");
+  plot_cmd->add_option("--experiment", plot_experiment,
+                       "CSV of time (s) and temperature (K): the deviation of the surface mean "
+                       "temperature from it (MODEL.md 7.1)")
+      ->check(CLI::ExistingFile);
+  plot_cmd->add_flag("--no-images", plot_no_images, "Skip the bed images");
 
   bool markdown = false;
   std::string curve_dir;
@@ -108,13 +139,19 @@ int main(int argc, char** argv) {
     return bedsim::orch::resume_command(resume_dir, resume_end, resume_threads, resume_transport);
   }
   if (*replay_cmd) return bedsim::orch::replay_command(replay);
+  if (*sweep_cmd) {
+    sweep.plot = !sweep_no_plot;
+    return bedsim::orch::sweep_command(sweep);
+  }
   if (*plot_cmd) {
     std::vector<std::string> command = {"/usr/bin/python3", bedsim::orch::executable_dir() + "/bedsim_plot.py"};
     command.insert(command.end(), plot_dirs.begin(), plot_dirs.end());
-    if (!plot_out.empty()) {
-      command.push_back("--out");
-      command.push_back(plot_out);
+    for (const auto& [flag, value] : {std::pair<const char*, std::string*>{"--out", &plot_out},
+                                      {"--times", &plot_times},
+                                      {"--experiment", &plot_experiment}}) {
+      if (!value->empty()) command.insert(command.end(), {flag, *value});
     }
+    if (plot_no_images) command.push_back("--no-images");
     std::vector<char*> args;
     for (std::string& a : command) args.push_back(a.data());
     args.push_back(nullptr);

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -11,7 +12,7 @@
 
 namespace bedsim::test {
 
-/// A CSV file with a header row, as columns of doubles (empty cells: NaN).
+/// A CSV file with a header row, as columns of doubles (empty or non-numeric cells: NaN).
 struct Csv {
   std::vector<std::string> header;
   std::map<std::string, std::vector<double>> columns;
@@ -32,7 +33,10 @@ inline Csv read_csv(const std::filesystem::path& p) {
     std::stringstream ls(line);
     for (const std::string& h : csv.header) {
       if (!std::getline(ls, cell, ',')) cell.clear();
-      csv.columns[h].push_back(cell.empty() ? std::nan("") : std::stod(cell));
+      // A cell that is not a number (a label column) reads as NaN.
+      char* end = nullptr;
+      const double v = std::strtod(cell.c_str(), &end);
+      csv.columns[h].push_back(cell.empty() || end == cell.c_str() ? std::nan("") : v);
     }
     ++csv.rows;
   }
