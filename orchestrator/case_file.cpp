@@ -41,6 +41,10 @@ const std::vector<KeySpec>& orchestrator_keys() {
       {"fluid.openfoam.pressure", "number", "Pa", "101325", "Thermodynamic pressure p0 (low Mach)"},
       {"fluid.openfoam.lattice_spacing", "number", "m", "the backend's default",
        "Voxel size of the cell-lookup lattice"},
+      {"fluid.openfoam.flow_interval", "integer", "-", "1",
+       "While the bed is frozen and its voidage equals the step before's, solve the flow "
+       "(momentum, pressure) only every this many coupling steps, the energy equation every step "
+       "(docs/fluid-openfoam.md)"},
   };
   return keys;
 }
@@ -127,6 +131,9 @@ RunSettings read_run_settings(const LoadedCase& c) {
     s.initial_temperature = of.positive("initial_temperature", of.number("initial_temperature", s.inlet_temperature));
     s.pressure0 = of.positive("pressure", of.number("pressure", 101325.0));
     s.lattice_spacing = of.non_negative("lattice_spacing", of.number("lattice_spacing", 0.0));
+    const std::int64_t flow = of.integer("flow_interval", 1);
+    if (flow < 1 || flow > 100000) of.fail("flow_interval", "expected 1 to 100000 coupling steps");
+    s.flow_interval = static_cast<int>(flow);
   } else if (fluid.has("openfoam")) {
     // The table may stay in the file for other backends; its keys are still checked.
     const Reader of = fluid.table("openfoam");
@@ -137,6 +144,7 @@ RunSettings read_run_settings(const LoadedCase& c) {
     of.number("initial_temperature", 0.0);
     of.number("pressure", 0.0);
     of.number("lattice_spacing", 0.0);
+    of.integer("flow_interval", 1);
   }
   // The gas sees the DEM's gravity; bedsim-dem validates dem.gravity, bedsim only reads it.
   if (const toml::array* g = c.table.at_path("dem.gravity").as_array(); g != nullptr && g->size() == 3) {

@@ -56,7 +56,8 @@ FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
     l.argv = {bin + "/" + l.name, "serve", "--endpoint", endpoint, "--case", resolved,
               "--case-hash", hash, "--out", run_dir,
               "--heartbeat-interval-ms", std::to_string(s.heartbeat_interval_ms),
-              "--heartbeat-timeout-ms", std::to_string(s.heartbeat_timeout_ms)};
+              "--heartbeat-timeout-ms", std::to_string(s.heartbeat_timeout_ms),
+              "--step-timeout-ms", std::to_string(static_cast<long>(1000.0 * s.step_timeout))};
     if (!resume_path.empty()) {
       l.argv.push_back("--resume");
       l.argv.push_back(resume_path);
@@ -88,6 +89,8 @@ FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
       props << "molarMass           0.0289647;  // air\n";
       props << fmt::format("gravity             ({:.17g} {:.17g} {:.17g});\n", s.gravity[0],
                            s.gravity[1], s.gravity[2]);
+      props << fmt::format("flowInterval        {};\n", s.flow_interval);
+      props << fmt::format("stepTimeout         {:.17g};  // run.step_timeout\n", s.step_timeout);
       if (s.lattice_spacing > 0.0) props << fmt::format("latticeSpacing      {:.17g};\n", s.lattice_spacing);
       props.close();
       run_utility({"blockMesh"}, foam, run / "logs" / "blockMesh.log");

@@ -496,6 +496,9 @@ void DemServer::send_particle_to_fluid() {
   }
   (*p.mutable_diagnostics())["max_speed"] = engine_->max_speed();
   (*p.mutable_diagnostics())["contacts"] = static_cast<double>(engine_->counters().contacts);
+  // The fluid may then solve its flow less often (fluid.openfoam.flow_interval); only while
+  // frozen, so the messages of other runs are as before.
+  if (engine_->frozen()) (*p.mutable_diagnostics())["frozen"] = 1.0;
   peer_->send(env, pb::ROLE_FLUID);
 }
 

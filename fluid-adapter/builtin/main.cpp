@@ -3,7 +3,7 @@
 // bedsimFoam and bedsim-fluid-prescribed:
 //
 //   bedsim-fluid serve --endpoint EP --case FILE --case-hash H --out DIR [--resume P]
-//                      [--heartbeat-interval-ms N] [--heartbeat-timeout-ms N]
+//                      [--heartbeat-interval-ms N] [--heartbeat-timeout-ms N] [--step-timeout-ms N]
 //   bedsim-fluid check CASE          validate [fluid.builtin]; print the model and its limits
 //   bedsim-fluid keys [--markdown]
 //
@@ -195,8 +195,9 @@ int serve(const Options& o) {
       field->Resize(ni, 0.0);
     }
     f.mutable_pressure_gradient()->Resize(3 * ni, 0.0);
-    while (true) {
-      peer->receive(in, wait);
+    const auto step_wait = std::chrono::milliseconds(o.step_timeout_ms);
+    for (bool first = true;; first = false) {
+      peer->receive(in, first ? bedsim::fluid::kFirstStepWait : step_wait);
       if (in.payload_case() == pb::Envelope::kParticleToFluid) {
         wire::check_arrays(in, n);
         const pb::ParticleToFluid& p = in.particle_to_fluid();

@@ -184,6 +184,10 @@ int runSolver(Foam::argList& args)
         fieldExchange exchange(mesh.nCells());
         const std::uint64_t nCells = std::uint64_t(exchange.nGlobal());
         stepDiagnostics diagnostics;
+        // Reported from the first row on when the flow may be skipped
+        if (flowInterval > 1) diagnostics.flowSolved = 1;
+        scalarField epsBefore(eps.primitiveField());
+        bool bedFrozen = false;
 
         // Handshake: Hello both ways, then the mesh
         if (Pstream::master())
@@ -234,7 +238,14 @@ int runSolver(Foam::argList& args)
 
             if (Pstream::master())
             {
-                const pb::Envelope& in = link->receive(toMs(stepTimeout), nCells);
+                // The first step follows the DEM's settling, which may take
+                // hours for a big bed: wait as long as the hub lives (its
+                // heartbeats say so); later steps within stepTimeout
+                const pb::Envelope& in = link->receive
+                (
+                    started ? toMs(stepTimeout) : toMs(30*24*3600.0),
+                    nCells
+                );
                 if (in.has_particle_to_fluid())
                 {
                     const pb::ParticleToFluid& ptf = in.particle_to_fluid();
@@ -398,6 +409,17 @@ int runSolver(Foam::argList& args)
                 const pb::ParticleToFluid* ptf =
                     Pstream::master() ? &link->last().particle_to_fluid() : nullptr;
 
+                // The voidage of the step before, to tell a bed that holds still,
+                // and whether the DEM has frozen it (docs/heat.md "Frozen bed")
+                epsBefore = eps.primitiveField();
+                label frozenFlag = 0;
+                if (ptf)
+                {
+                    const auto it = ptf->diagnostics().find("frozen");
+                    frozenFlag = it != ptf->diagnostics().end() && it->second > 0.5;
+                }
+                reduce(frozenFlag, maxOp<label>());
+                bedFrozen = frozenFlag > 0;
                 if (present & hasVoidage)
                 {
                     exchange.scatter(ptf ? &ptf->voidage() : nullptr, eps.primitiveFieldRef());
@@ -490,6 +512,18 @@ int runSolver(Foam::argList& args)
                 #include "epsRhoEqn.H"
                 #include "EEqn.H"
 
+                // While the DEM's bed is frozen and its voidage holds, the
+                // flow is solved every flowInterval steps, the energy
+                // equation every step
+                // (docs/fluid-openfoam.md). The rule depends on the step
+                // number and the fields alone: a resumed run takes the same.
+                const bool voidageHeld =
+                    gMax(mag(eps.primitiveField() - epsBefore)()) == 0;
+                const bool solveFlow =
+                    flowInterval == 1 || !bedFrozen || !voidageHeld
+                 || step % flowInterval == 0;
+                if (flowInterval > 1) diagnostics.flowSolved = solveFlow ? 1 : 0;
+                if (solveFlow)
                 {
                     #include "UEqn.H"
 
@@ -497,6 +531,16 @@ int runSolver(Foam::argList& args)
                     {
                         #include "pEqn.H"
                     }
+                }
+                else
+                {
+                    // The time schemes' own records (the old-time levels and
+                    // Crank-Nicolson's ddt0 fields of the flow's terms) are
+                    // kept step by step, as a solved step keeps them, so a
+                    // checkpoint taken here resumes to the same bits
+                    const fvVectorMatrix ddtU(fvm::ddt(epsRho, U));
+                    const surfaceScalarField ddtPhi(fvc::ddtCorr(epsRho, U, phi));
+                    const volScalarField ddtEpsRho(fvc::ddt(epsRho));
                 }
             }
 

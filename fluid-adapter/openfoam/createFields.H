@@ -39,6 +39,20 @@ const scalar latticeSpacing
     bedsimProperties.getOrDefault<scalar>("latticeSpacing", -1)
 );
 
+//- While the voidage holds from step to step (a frozen bed), the flow
+//  (momentum and pressure) is solved every flowInterval coupling steps and
+//  only the energy equation between them (docs/fluid-openfoam.md)
+const label flowInterval
+(
+    bedsimProperties.getOrDefault<label>("flowInterval", 1)
+);
+if (flowInterval < 1)
+{
+    FatalErrorInFunction
+        << "flowInterval " << flowInterval << " in constant/bedsimProperties:"
+        << " expected 1 or more coupling steps" << exit(FatalError);
+}
+
 //- How long to wait for the hub's Hello and the DEM's Ack [s]
 const scalar handshakeTimeout
 (

@@ -98,6 +98,8 @@ public:
         scalar residualH = 0;       //!< [-]
         scalar residualP = 0;       //!< [-]
         scalar residualPFinal = 0;  //!< [-]
+        scalar flowSolved = -1;     //!< 1/0: the flow solved this step or not;
+                                    //!< -1: every step (flowInterval 1, not reported)
 
 
     // Member Functions
@@ -223,6 +225,7 @@ public:
             map["residual_h"] = residualH;
             map["residual_p"] = residualP;
             map["residual_p_final"] = residualPFinal;
+            if (flowSolved >= 0) map["flow_solved"] = flowSolved;
         }
 
         //- One line for the log

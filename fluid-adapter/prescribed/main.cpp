@@ -75,8 +75,9 @@ int serve(const Options& o) {
     if (in.payload_case() != pb::Envelope::kAck) {
       throw std::runtime_error(std::string("the DEM did not accept the mesh: ") + wire::payload_name(in));
     }
-    while (true) {
-      peer.receive(in, wait);
+    const auto step_wait = std::chrono::milliseconds(o.step_timeout_ms);
+    for (bool first = true;; first = false) {
+      peer.receive(in, first ? bedsim::fluid::kFirstStepWait : step_wait);
       if (in.payload_case() == pb::Envelope::kParticleToFluid) {
         wire::check_arrays(in, n);
         const pb::ParticleToFluid& p = in.particle_to_fluid();

@@ -84,5 +84,70 @@ TEST(FrozenBedRun, DemoAgreesWithTheFullDemAndResumesBitIdentical) {
             read_file(tmp.path() / "frozen" / "series.csv"));
 }
 
+
+// The demo with bedsimFoam, frozen after 0.05 s in coupling steps of 1 ms (bedsimFoam's Courant
+// number about 1 there), the flow solved every step or every `flow_interval` steps.
+std::vector<std::string> demo_foam(const fs::path& out, const std::string& end_time, int flow_interval) {
+  std::vector<std::string> argv = {bin("bedsim"), "run", source("cases/demo/demo.toml"), "--out",
+                                   out.string(), "--fluid", "openfoam", "--end-time", end_time};
+  for (const std::string& s : {std::string("dem.frozen_bed.mode=\"auto\""), std::string("dem.frozen_bed.after=0.05"),
+                               std::string("dem.frozen_bed.dt_cfd=1e-3"),
+                               "fluid.openfoam.flow_interval=" + std::to_string(flow_interval)}) {
+    argv.push_back("--set");
+    argv.push_back(s);
+  }
+  return argv;
+}
+
+// Scenario: the frozen demo with bedsimFoam to 0.25 s, the flow solved every step and every 7
+// steps (docs/fluid-openfoam.md, "The flow of a bed that holds still"). With 7 (prime to the 10
+// steps between outputs): every output row of the frozen bed reports flow_solved = 1 exactly on step numbers divisible by 7 (the
+// voidage holds there; before the freeze it may change or not); the mean temperature
+// rise agrees with the every-step run within 0.5 %, the pressure drop within 2 %, the gas
+// outlet temperature within 1 % of its rise (the flow lags the gas's heating by at most 7
+// steps). With 1 no flow_solved column is written (what recordings made before it hold). Stopped
+// at 0.15 s and resumed to 0.25 s, the interval-7 run's series is byte-identical to the
+// uninterrupted one's (the rule reads the step number and the checkpointed voidage only).
+TEST(FrozenBedRun, OpenFoamFlowEverySeventhStepAgreesAndResumesBitIdentical) {
+  if (!fs::exists(bin("bedsimFoam"))) GTEST_SKIP() << "bedsimFoam not built";
+  TempDir tmp;
+  const ProcessResult every = run_process(demo_foam(tmp.path() / "every", "0.25", 1), 600);
+  ASSERT_EQ(every.exit_code, 0) << every.output;
+  const ProcessResult tenth = run_process(demo_foam(tmp.path() / "tenth", "0.25", 7), 600);
+  ASSERT_EQ(tenth.exit_code, 0) << tenth.output;
+  const Csv a = read_csv(tmp.path() / "every" / "series.csv");
+  const Csv b = read_csv(tmp.path() / "tenth" / "series.csv");
+  EXPECT_FALSE(a.has("fluid_flow_solved"));
+  ASSERT_TRUE(b.has("fluid_flow_solved"));
+  ASSERT_EQ(a.rows, b.rows);
+  int skipped = 0, solved_frozen = 0;
+  for (std::size_t i = 1; i < b.rows; ++i) {
+    const bool frozen = b["frozen"][i] > 0.5;
+    const auto step = static_cast<long long>(b["step"][i]);
+    // Before the freeze every step solves the flow (the resting bed's voidage may hold, but
+    // the gas is still developing: only a frozen bed skips).
+    EXPECT_EQ(b["fluid_flow_solved"][i], !frozen || step % 7 == 0 ? 1.0 : 0.0) << "row " << i << ", step " << step;
+    if (!frozen) continue;
+    (step % 7 == 0 ? solved_frozen : skipped) += 1;
+  }
+  EXPECT_GT(skipped, 5);
+  EXPECT_GT(solved_frozen, 0);
+  const std::size_t last = a.rows - 1;
+  const double rise = a["T_mean"][last] - 298.15;
+  ASSERT_GT(rise, 0.1);
+  EXPECT_NEAR(b["T_mean"][last] - 298.15, rise, 0.005 * rise);
+  EXPECT_NEAR(b["fluid_dp_inlet_outlet"][last], a["fluid_dp_inlet_outlet"][last],
+              0.02 * a["fluid_dp_inlet_outlet"][last]);
+  const double gas_rise = a["fluid_T_out"][last] - 298.15;
+  EXPECT_NEAR(b["fluid_T_out"][last], a["fluid_T_out"][last], 0.01 * gas_rise);
+
+  const ProcessResult first = run_process(demo_foam(tmp.path() / "split", "0.15", 7), 600);
+  ASSERT_EQ(first.exit_code, 0) << first.output;
+  const ProcessResult resumed =
+      run_process({bin("bedsim"), "resume", tmp.str("split"), "--end-time", "0.25"}, 600);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_EQ(read_file(tmp.path() / "split" / "series.csv"), read_file(tmp.path() / "tenth" / "series.csv"));
+}
+
 }  // namespace
 }  // namespace bedsim::test

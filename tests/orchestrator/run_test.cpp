@@ -314,20 +314,28 @@ TEST(BedsimRun, InterruptDuringTheSettlingStopsAtOnce) {
 // knows the settling outlasted the time-out (at least 2 reports: 4 s; the hold of 0.3 s makes
 // the settling about 0.54 s of simulated time, 8-10 s of wall time here: a machine twice as
 // fast still gives the reports).
+// The fluid peers wait run.step_timeout between steps too, but for the first step (which
+// follows the settling) as long as the hub lives: with the prescribed gas and with bedsimFoam
+// the run completes as well (a fluidized bed's settling of more than an hour once ended the
+// run: the peers waited at most 3600 s for the first step).
 TEST(BedsimRun, ProgressReportsKeepALongSettlingAlivePastTheStepTimeout) {
-  TempDir tmp;
-  const ProcessResult r = run_process(
-      {bin("bedsim"), "run", source("cases/demo/demo.toml"), "--fluid", "none", "--end-time", "0.001",
-       "--out", tmp.str("run"), "--set", "run.step_timeout=3", "--set", "settle.max_speed=0.005",
-       "--set", "settle.hold_time=0.3", "--set", "run.snapshot_interval=0"},
-      300);
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  std::size_t reports = 0;
-  for (std::size_t at = r.output.find("settling: t ="); at != std::string::npos;
-       at = r.output.find("settling: t =", at + 1)) {
-    ++reports;
+  std::vector<std::string> backends = {"none", "prescribed"};
+  if (fs::exists(bin("bedsimFoam"))) backends.push_back("openfoam");
+  for (const std::string& fluid : backends) {
+    TempDir tmp;
+    const ProcessResult r = run_process(
+        {bin("bedsim"), "run", source("cases/demo/demo.toml"), "--fluid", fluid, "--end-time", "0.001",
+         "--out", tmp.str("run"), "--set", "run.step_timeout=3", "--set", "settle.max_speed=0.005",
+         "--set", "settle.hold_time=0.3", "--set", "run.snapshot_interval=0"},
+        300);
+    ASSERT_EQ(r.exit_code, 0) << fluid << "\n" << r.output;
+    std::size_t reports = 0;
+    for (std::size_t at = r.output.find("settling: t ="); at != std::string::npos;
+         at = r.output.find("settling: t =", at + 1)) {
+      ++reports;
+    }
+    EXPECT_GE(reports, 2u) << fluid << ": the settling was too short to test the time-out:\n" << r.output;
   }
-  EXPECT_GE(reports, 2u) << "the settling was too short to test the time-out:\n" << r.output;
 }
 
 // Scenario: a run directory that holds an earlier run is never overwritten without --force.
