@@ -36,8 +36,9 @@ ChildProcess::ChildProcess(std::string name, const std::vector<std::string>& arg
                            const std::string& workdir)
     : name_(std::move(name)), log_(log_path) {
   if (argv.empty()) throw std::runtime_error("ChildProcess: empty command");
-  const int log_fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-  if (log_fd < 0) {
+  const int log_fd =
+      log_path.empty() ? -1 : ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (!log_path.empty() && log_fd < 0) {
     throw std::runtime_error(fmt::format("cannot open log {}: {}", log_path, std::strerror(errno)));
   }
   // Everything the child needs is prepared before fork(): after it, a multithreaded parent's
@@ -74,16 +75,19 @@ ChildProcess::ChildProcess(std::string name, const std::vector<std::string>& arg
   const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid < 0) {
-    ::close(log_fd);
+    if (log_fd >= 0) ::close(log_fd);
     throw std::runtime_error(fmt::format("cannot start {}: fork: {}", name_, std::strerror(errno)));
   }
   if (pid == 0) {
-    // Child: own process group, told to terminate when bedsim dies, output to the log.
+    // Child: own process group, told to terminate when bedsim dies, output to the log (or
+    // bedsim's own output without one).
     ::setpgid(0, 0);
     ::prctl(PR_SET_PDEATHSIG, SIGTERM);
     if (::getppid() != parent) ::_exit(127);
-    ::dup2(log_fd, STDOUT_FILENO);
-    ::dup2(log_fd, STDERR_FILENO);
+    if (log_fd >= 0) {
+      ::dup2(log_fd, STDOUT_FILENO);
+      ::dup2(log_fd, STDERR_FILENO);
+    }
     const int null_fd = ::open("/dev/null", O_RDONLY);
     if (null_fd >= 0) ::dup2(null_fd, STDIN_FILENO);
     if (!workdir.empty() && ::chdir(workdir.c_str()) != 0) {
@@ -95,7 +99,7 @@ ChildProcess::ChildProcess(std::string name, const std::vector<std::string>& arg
     ::_exit(127);
   }
   ::setpgid(pid, pid);
-  ::close(log_fd);
+  if (log_fd >= 0) ::close(log_fd);
   pid_ = pid;
 }
 

@@ -24,7 +24,8 @@ struct ExitStatus {
 class ChildProcess {
  public:
   ChildProcess() = default;
-  /// Starts argv[0] (a path) with the arguments; output appended to log_path; environment
+  /// Starts argv[0] (a path) with the arguments; output appended to log_path (empty: the
+  /// child writes where bedsim writes); environment
   /// variables `env` added ("NAME=value"). Throws std::runtime_error if it cannot start.
   ChildProcess(std::string name, const std::vector<std::string>& argv, const std::string& log_path,
                const std::vector<std::string>& env = {}, const std::string& workdir = "");

@@ -1,9 +1,6 @@
 #include "sweep.hpp"
 
 #include <signal.h>
-#include <sys/prctl.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <fmt/format.h>
 #include <toml++/toml.h>
@@ -16,9 +13,11 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 #include "bedsim/wire/recording.hpp"
 #include "process.hpp"
@@ -130,40 +129,25 @@ std::string point_status(const fs::path& dir) {
   return {};
 }
 
-/// Runs argv as a child in its own process group (a Ctrl-C reaches the sweep, which passes it
-/// on once) that is told SIGTERM if the sweep dies. Returns its exit status (128 + signal if
-/// killed), or -1 if it could not start.
+/// Runs argv as a child (ChildProcess: its own process group, so a Ctrl-C reaches the sweep,
+/// which passes it on once; told SIGTERM if the sweep dies) writing where the sweep writes.
+/// Returns its exit status (128 + signal if killed), or -1 if it could not start.
 int run_child(const std::vector<std::string>& argv) {
-  std::vector<char*> args;
-  std::vector<std::string> copy = argv;
-  for (std::string& a : copy) args.push_back(a.data());
-  args.push_back(nullptr);
-  const pid_t parent = ::getpid();
-  const pid_t pid = ::fork();
-  if (pid < 0) return -1;
-  if (pid == 0) {
-    ::setpgid(0, 0);
-    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
-    if (::getppid() != parent) ::_exit(127);
-    ::signal(SIGINT, SIG_DFL);
-    ::signal(SIGTERM, SIG_DFL);
-    ::execv(args[0], args.data());
-    ::_exit(127);
+  std::optional<ChildProcess> child;
+  try {
+    child.emplace(argv[0], argv, "");
+  } catch (const std::exception&) {
+    return -1;
   }
-  ::setpgid(pid, pid);
   bool passed_on = false;
-  int st = 0;
   for (;;) {
-    const pid_t r = ::waitpid(pid, &st, 0);
-    if (r == pid) break;
-    if (r < 0 && errno != EINTR) return -1;
+    if (const std::optional<ExitStatus> st = child->poll()) return st->signal != 0 ? 128 + st->signal : st->code;
     if (g_signal != 0 && !passed_on) {
-      ::kill(pid, g_signal == SIGINT ? SIGINT : SIGTERM);
+      child->signal(g_signal == SIGINT ? SIGINT : SIGTERM);
       passed_on = true;
     }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  if (WIFEXITED(st)) return WEXITSTATUS(st);
-  return 128 + WTERMSIG(st);
 }
 
 std::string json_list(const std::vector<std::string>& items) {
