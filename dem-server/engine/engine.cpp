@@ -556,6 +556,16 @@ void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double
 }
 
 void Engine::fluid_forcing(std::size_t i, Vec3& F, double& q_conv) {
+  if (!(fluid_.density[i] > 0.0)) {
+    // No gas at the particle: none of its sub-particles lies in a fluid cell (the sliver
+    // between a faceted mesh and a curved wall, say; the coupler counts them,
+    // particles_outside_fluid). It feels no drag, buoyancy or convection: the gas is not there.
+    p_.beta[i] = 0.0;
+    p_.beta_v[i] = Vec3::Zero();
+    p_.buoyancy[i] = Vec3::Zero();
+    p_.hA[i] = 0.0;
+    return;
+  }
   const ParticleType& t = types_[p_.type[i]];
   const Shape& shape = t.shape;
   const double rho = fluid_.density[i];

@@ -361,3 +361,48 @@ TEST(Limits, PackedBedLiftIsAboutOneAtTheWenYuMinimumFluidization) {
 
 }  // namespace
 }  // namespace bedsim::dem
+
+namespace bedsim::dem {
+namespace {
+
+// Scenario: a particle none of whose sub-particles lies in a fluid cell (the coupler then
+// leaves its gas state all zero: no density, viscosity, voidage) feels no gas: drag,
+// buoyancy and convection are zero and it keeps its velocity and temperature, finite. Before
+// the fix its Reynolds number was 0/0: a full-size fluidized bed stopped at its first coupled
+// step with a non-finite position (a pellet in the sliver between the O-grid's facets and the
+// column wall), while a particle in the gas next to it is dragged as before.
+TEST(Limits, AParticleOutsideTheFluidMeshFeelsNoGasAndStaysFinite) {
+  const double r = 1e-3;
+  ParticleType t{Shape(ShapeParams{r, r, 3 * r, 20.0, 2.0})};
+  t.name = "pellet";
+  DemSettings settings = quiet_settings(4e-5, Vec3::Constant(-0.05), Vec3::Constant(0.05));
+  settings.heat.enabled = true;
+  settings.heat.convection = true;
+  Engine eng({light_material(700.0)}, {t}, {}, settings);
+  eng.add_particle(0, Vec3(-0.02, 0, 0), Quat::Identity(), Vec3(0.1, 0, 0), Vec3::Zero(), 300.0);
+  eng.add_particle(0, Vec3(0.02, 0, 0), Quat::Identity(), Vec3(0.1, 0, 0), Vec3::Zero(), 300.0);
+  FluidForcing& f = eng.fluid();
+  f.active = true;
+  f.resize(2);  // particle 0: all zero, as Coupler::gas_to_particles leaves a particle outside
+  f.velocity[1] = Vec3(0, 0, 1.2);
+  f.temperature[1] = 423.15;
+  f.density[1] = 0.83;
+  f.viscosity[1] = 2.4e-5;
+  f.conductivity[1] = 0.035;
+  f.heat_capacity[1] = 1015.0;
+  f.voidage[1] = 0.5;
+  for (int s = 0; s < 5; ++s) eng.step();
+  const ParticleArrays& p = eng.particles();
+  EXPECT_TRUE(p.x[0].allFinite());
+  EXPECT_EQ(p.v[0], Vec3(0.1, 0, 0));
+  EXPECT_EQ(p.temperature[0], 300.0);
+  EXPECT_EQ(p.beta[0], 0.0);
+  EXPECT_EQ(p.hA[0], 0.0);
+  EXPECT_GT(p.beta[1], 0.0);
+  EXPECT_GT(p.hA[1], 0.0);
+  EXPECT_GT(p.v[1].z(), 0.0);
+  EXPECT_GT(p.temperature[1], 300.0);
+}
+
+}  // namespace
+}  // namespace bedsim::dem
