@@ -17,6 +17,7 @@ void ExchangeFields::resize(std::size_t cells) {
 Coupler::Coupler(FluidMesh mesh, const Engine& engine) : mesh_(std::move(mesh)) {
   const std::string problem = mesh_.validate();
   if (!problem.empty()) throw std::invalid_argument("fluid mesh: " + problem);
+  voidage_volumes_ = mesh_.voidage_volumes();
   for (const ParticleType& t : engine.types()) {
     subparticles_.push_back(t.shape.subparticles(t.subparticles));
   }
@@ -129,7 +130,7 @@ void Coupler::deposit_voidage(const Engine& engine, ExchangeFields& out) const {
   out.min_voidage = 1.0;
   out.min_voidage_cell = 0;
   for (std::size_t c = 0; c < cells; ++c) {
-    out.voidage[c] = 1.0 - solid[c] / mesh_.volumes[c];
+    out.voidage[c] = 1.0 - solid[c] / voidage_volumes_[c];
     if (out.voidage[c] < out.min_voidage) {
       out.min_voidage = out.voidage[c];
       out.min_voidage_cell = c;

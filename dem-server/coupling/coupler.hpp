@@ -67,8 +67,15 @@ class Coupler {
   /// the gas was sampled with: call before map() moves them).
   void deposit_exchange(const Engine& engine, ExchangeFields& out) const;
 
-  /// Voidage per cell (Eq. 7) from the current weights; out.min_voidage is its minimum.
+  /// Voidage per cell (Eq. 7) from the current weights; out.min_voidage is its minimum. The
+  /// solid of a cell is set against the volume of the lattice region that places sub-particles
+  /// in it (FluidMesh::voidage_volumes), so that the voidage is the solid fraction of that
+  /// region, unbiased where the voxels do not tile the cell; the exchange fields divide by the
+  /// cells' own volumes (the gas integrates them over those: conservation).
   void deposit_voidage(const Engine& engine, ExchangeFields& out) const;
+
+  /// The volumes the voidage divides by, per cell.
+  const std::vector<double>& voidage_volumes() const { return voidage_volumes_; }
 
   const CouplerStats& stats() const { return stats_; }
 
@@ -85,6 +92,7 @@ class Coupler {
   std::vector<std::int32_t> cell_;
   std::vector<double> weight_;
   std::vector<double> inside_fraction_;  // sum of weights inside the mesh, per particle
+  std::vector<double> voidage_volumes_;  // FluidMesh::voidage_volumes(), per cell
   CouplerStats stats_;
 };
 

@@ -18,6 +18,7 @@
 #include "io/snapshot.hpp"
 #include "server/dem_check.hpp"
 #include "server/exchange_message.hpp"
+#include "server/mesh_message.hpp"
 
 namespace bedsim::dem {
 
@@ -33,30 +34,6 @@ struct ServerError : std::runtime_error {
   pb::Error::Code code;
   int exit_status;
 };
-
-FluidMesh to_fluid_mesh(const pb::MeshDescription& m) {
-  FluidMesh f;
-  f.cell_count = m.cell_count();
-  f.volumes.assign(m.volumes().begin(), m.volumes().end());
-  f.centres.resize(f.cell_count);
-  for (std::size_t c = 0; c < f.cell_count && 3 * c + 2 < static_cast<std::size_t>(m.centres_size()); ++c) {
-    f.centres[c] = Vec3(m.centres(static_cast<int>(3 * c)), m.centres(static_cast<int>(3 * c + 1)),
-                        m.centres(static_cast<int>(3 * c + 2)));
-  }
-  if (m.bounds_min_size() == 3 && m.bounds_max_size() == 3) {
-    f.bounds_lo = Vec3(m.bounds_min(0), m.bounds_min(1), m.bounds_min(2));
-    f.bounds_hi = Vec3(m.bounds_max(0), m.bounds_max(1), m.bounds_max(2));
-  }
-  const pb::Lattice& l = m.lattice();
-  if (l.origin_size() == 3 && l.spacing_size() == 3 && l.dimensions_size() == 3) {
-    f.lattice_origin = Vec3(l.origin(0), l.origin(1), l.origin(2));
-    f.lattice_spacing = Vec3(l.spacing(0), l.spacing(1), l.spacing(2));
-    f.lattice_dims = {l.dimensions(0), l.dimensions(1), l.dimensions(2)};
-  }
-  f.lattice_cell.assign(l.cell().begin(), l.cell().end());
-  return f;
-}
-
 
 class DemServer {
  public:
@@ -120,6 +97,7 @@ class DemServer {
   /// The coupling limits on the mesh the fluid sent: warnings to the log and the hub; a hard
   /// limit stops the run before it starts.
   void check_coupling_limits(const FluidMesh& mesh);
+  void report_voidage_lattice() const;
 };
 
 int DemServer::run() {
@@ -280,16 +258,49 @@ void DemServer::receive_mesh() {
     }
     check_coupling_limits(mesh);
     coupler_ = std::make_unique<Coupler>(std::move(mesh), *engine_);
+    report_voidage_lattice();
   }
   send_ack(in_.sequence(), cells_ > 0 ? fmt::format("mesh of {} cells accepted", cells_)
                                       : std::string("no fluid mesh: DEM only"));
+}
+
+void DemServer::report_voidage_lattice() const {
+  const FluidMesh& mesh = coupler_->mesh();
+  const std::vector<double>& sampled = coupler_->voidage_volumes();
+  double worst = 0.0, sum2 = 0.0;
+  std::size_t differ = 0, worst_cell = 0;
+  for (std::size_t c = 0; c < mesh.cell_count; ++c) {
+    const double d = sampled[c] / mesh.volumes[c] - 1.0;
+    if (d == 0.0) continue;
+    ++differ;
+    sum2 += d * d;
+    if (std::abs(d) > std::abs(worst)) {
+      worst = d;
+      worst_cell = c;
+    }
+  }
+  if (mesh.has_faces()) {
+    spdlog::info("fluid cells: points placed by the lattice and the cells' faces (exact)");
+    return;
+  }
+  if (differ == 0) {
+    spdlog::info("voidage lattice: its voxels tile every fluid cell");
+    return;
+  }
+  const Vec3& x = mesh.centres[worst_cell];
+  spdlog::info(
+      "voidage lattice: the voxels place sub-particles of a region other than the cell in {} of "
+      "{} cells (rms {:.1f} %, at most {:+.1f} % in cell {} at ({:.4g}, {:.4g}, {:.4g}) m); the "
+      "voidage divides by the region's volume (docs/coupling.md)",
+      differ, mesh.cell_count, 100.0 * std::sqrt(sum2 / static_cast<double>(differ)), 100.0 * worst,
+      worst_cell, x.x(), x.y(), x.z());
 }
 
 void DemServer::check_coupling_limits(const FluidMesh& mesh) {
   if (!scene_) return;
   CouplingScene s = *scene_;
   double v_min = 1e300;
-  for (double v : mesh.volumes) {
+  for (double v : mesh.voidage_volumes()) {
     if (v > 0.0) v_min = std::min(v_min, v);
   }
   if (!(v_min < 1e300)) return;
@@ -570,13 +581,14 @@ void DemServer::watch_voidage() const {
   const Vec3& x = mesh.centres[c];
   throw ServerError(
       pb::Error::CODE_NUMERICAL, 3,
-      fmt::format("fluid cell {} (centre ({:.4g}, {:.4g}, {:.4g}) m, volume {:.3g} m^3) holds more "
+      fmt::format("fluid cell {} (centre ({:.4g}, {:.4g}, {:.4g}) m, volume {:.3g} m^3 as the "
+                  "voidage lattice samples it) holds more "
                   "solid than its volume after DEM step {} (t = {:.6g} s): voidage {:.4g}. The "
                   "sub-particles are too large for the cells there (bedsim check reports the "
                   "largest sub-particle against the smallest cell): more "
                   "particles.<name>.subparticles or coarser cells",
-                  c, x.x(), x.y(), x.z(), mesh.volumes[c], engine_->step_count(), engine_->time(),
-                  fields_.min_voidage));
+                  c, x.x(), x.y(), x.z(), coupler_->voidage_volumes()[c], engine_->step_count(),
+                  engine_->time(), fields_.min_voidage));
 }
 
 void DemServer::output(const pb::Control& c, std::uint64_t of_sequence) {

@@ -18,6 +18,7 @@ Description
 #define bedsimMeshDescription_H
 
 #include "fvCFD.H"
+#include "syncTools.H"
 
 // * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * //
 
@@ -42,6 +43,74 @@ inline void fillMeshDescription
     exchange.gather(mesh.V().field(), master ? message->mutable_volumes() : nullptr);
 
     const boundBox bounds(mesh.points(), true);
+
+    // The cells' faces for the DEM's exact point location (proto CellFaces): per local cell
+    // its faces as planes (unit normal out of the cell, n . face centre) and the global index
+    // of the cell across each (-1 on a non-coupled boundary; across a processor patch the
+    // other rank's cell, by a swap of the boundary faces' owners).
+    const globalIndex& globalCells = exchange.cells();
+    const labelList& owner = mesh.faceOwner();
+    const labelList& neighbour = mesh.faceNeighbour();
+    const vectorField& faceCentres = mesh.faceCentres();
+    const vectorField& faceAreas = mesh.faceAreas();
+    const label nInternal = mesh.nInternalFaces();
+    labelList boundaryNeighbour(mesh.nFaces() - nInternal);
+    forAll(boundaryNeighbour, bfacei)
+    {
+        boundaryNeighbour[bfacei] = globalCells.toGlobal(owner[nInternal + bfacei]);
+    }
+    syncTools::swapBoundaryFaceList(mesh, boundaryNeighbour);
+    forAll(mesh.boundaryMesh(), patchi)
+    {
+        const polyPatch& pp = mesh.boundaryMesh()[patchi];
+        if (!pp.coupled())
+        {
+            for (label facei = pp.start(); facei < pp.start() + pp.size(); ++facei)
+            {
+                boundaryNeighbour[facei - nInternal] = -1;
+            }
+        }
+    }
+    const cellList& cellFaces = mesh.cells();
+    labelList localCount(mesh.nCells());
+    DynamicList<scalar> localPlanes(4*6*mesh.nCells());
+    DynamicList<label> localNeighbours(6*mesh.nCells());
+    forAll(cellFaces, celli)
+    {
+        localCount[celli] = cellFaces[celli].size();
+        for (const label facei : cellFaces[celli])
+        {
+            const bool own = owner[facei] == celli;
+            vector n = faceAreas[facei]/mag(faceAreas[facei]);
+            if (!own)
+            {
+                n = -n;
+            }
+            localPlanes.append(n.x());
+            localPlanes.append(n.y());
+            localPlanes.append(n.z());
+            localPlanes.append(n & faceCentres[facei]);
+            label across = -1;
+            if (facei < nInternal)
+            {
+                across = globalCells.toGlobal(own ? neighbour[facei] : owner[facei]);
+            }
+            else
+            {
+                across = boundaryNeighbour[facei - nInternal];
+            }
+            localNeighbours.append(across);
+        }
+    }
+    List<labelList> allCounts(Pstream::nProcs());
+    List<scalarList> allPlanes(Pstream::nProcs());
+    List<labelList> allNeighbours(Pstream::nProcs());
+    allCounts[Pstream::myProcNo()] = localCount;
+    allPlanes[Pstream::myProcNo()] = localPlanes;
+    allNeighbours[Pstream::myProcNo()] = localNeighbours;
+    Pstream::gatherList(allCounts);
+    Pstream::gatherList(allPlanes);
+    Pstream::gatherList(allNeighbours);
 
     // Patches: the same non-processor patches, in the same order, on every rank
     const polyBoundaryMesh& patches = mesh.boundaryMesh();
@@ -91,6 +160,34 @@ inline void fillMeshDescription
         pbLattice->add_spacing(lattice.spacing()[d]);
         pbLattice->add_dimensions(std::uint32_t(lattice.dimensions()[d]));
     }
+    ::bedsim::wire::pb::CellFaces* faces = message->mutable_faces();
+    std::uint64_t offset = 0;
+    faces->add_offset(offset);
+    for (const labelList& counts : allCounts)
+    {
+        for (const label n : counts)
+        {
+            offset += std::uint64_t(n);
+            faces->add_offset(offset);
+        }
+    }
+    faces->mutable_plane()->Reserve(int(4*offset));
+    faces->mutable_neighbour()->Reserve(int(offset));
+    for (const scalarList& planes : allPlanes)
+    {
+        for (const scalar q : planes)
+        {
+            faces->add_plane(q);
+        }
+    }
+    for (const labelList& neighbours : allNeighbours)
+    {
+        for (const label c : neighbours)
+        {
+            faces->add_neighbour(std::int32_t(c));
+        }
+    }
+
     const labelList& cells = lattice.cells();
     pbLattice->mutable_cell()->Reserve(int(cells.size()));
     for (const label celli : cells)

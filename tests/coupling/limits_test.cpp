@@ -320,6 +320,98 @@ TEST(Limits, SubParticleVoidageStaysValidWhereWholeParticleVoidageBreaks) {
   }
 }
 
+// Scenario: a cell face through voxel centres (the fluidized bed's O-grid core: 6.67 mm cells,
+// 1.9 mm voxels, 3.5 voxels a cell). Two 7 x 4 x 4 mm cells side by side in x on a lattice of
+// 2 mm voxels: the voxel centred on the face at x = 7 mm goes whole to the first cell (the tie
+// of OpenFOAM's findCell), which therefore places the sub-particles of x in [0, 8] mm, the
+// second those of [8, 14] mm. A uniform bed of 0.4 mm spheres (two columns per voxel, solid
+// fraction phi = v / 1 mm^3 = 0.268 everywhere) must show its solid fraction in both cells
+// (to 1e-12). Divided by the cells' own 112 mm^3, the first would read 8/7 phi and the second
+// 6/7 phi: what put voidages of 0.003 into the fluidized bed's core cells and blew up the gas.
+// On a box grid whose voxels tile the cells the voidage volumes are the cells' volumes, bit for
+// bit. (Then the same with the cells' faces: exact and conservative.)
+TEST(Limits, VoidageIsTheSolidFractionWhereTheLatticeVoxelsDoNotTileTheCells) {
+  FluidMesh m;
+  m.cell_count = 2;
+  m.volumes = {112e-9, 112e-9};
+  m.centres = {Vec3(3.5e-3, 2e-3, 2e-3), Vec3(10.5e-3, 2e-3, 2e-3)};
+  m.bounds_hi = Vec3(14e-3, 4e-3, 4e-3);
+  m.lattice_spacing = Vec3::Constant(2e-3);
+  m.lattice_dims = {7, 2, 2};
+  for (int k = 0; k < 2; ++k) {
+    for (int j = 0; j < 2; ++j) {
+      for (int i = 0; i < 7; ++i) m.lattice_cell.push_back(i <= 3 ? 0 : 1);
+    }
+  }
+  const std::vector<double> sampled = m.voidage_volumes();
+  EXPECT_NEAR(sampled[0], 128e-9, 1e-21);
+  EXPECT_NEAR(sampled[1], 96e-9, 1e-21);
+
+  const double r = 0.4e-3;
+  ParticleType t{Shape(ShapeParams{r, r, r, 2.0, 2.0})};
+  t.name = "beads";
+  Engine eng({light_material(700.0)}, {t}, {},
+             quiet_settings(1e-5, Vec3::Zero(), Vec3(14e-3, 4e-3, 4e-3)));
+  for (int k = 0; k < 4; ++k) {
+    for (int j = 0; j < 4; ++j) {
+      for (int i = 0; i < 14; ++i) {
+        eng.add_particle(0, Vec3((i + 0.5) * 1e-3, (j + 0.5) * 1e-3, (k + 0.5) * 1e-3),
+                         Quat::Identity(), Vec3::Zero(), Vec3::Zero(), 300.0);
+      }
+    }
+  }
+  const double phi = t.shape.volume() / 1e-9;
+  Coupler coupler(m, eng);
+  coupler.map(eng);
+  ExchangeFields f;
+  f.resize(2);
+  coupler.deposit_voidage(eng, f);
+  EXPECT_NEAR(f.voidage[0], 1.0 - phi, 1e-12);
+  EXPECT_NEAR(f.voidage[1], 1.0 - phi, 1e-12);
+
+  const FluidMesh box = box_grid();
+  const std::vector<double> tiled = box.voidage_volumes();
+  for (std::size_t c = 0; c < box.cell_count; ++c) EXPECT_EQ(tiled[c], box.volumes[c]) << c;
+
+  // With the cells' faces (what bedsimFoam sends) the same lattice only starts the search:
+  // a point is walked across the face it lies beyond, into its own cell. Each cell then holds
+  // exactly the beads of its 7 mm (both at the bed's solid fraction, to 1e-12), and the solid
+  // the gas sees, sum (1 - eps) V, is the beads' volume (1e-12): unbiased and conservative.
+  FluidMesh exact = m;
+  auto face = [&exact](double nx, double ny, double nz, double d, std::int32_t across) {
+    exact.face_plane.insert(exact.face_plane.end(), {nx, ny, nz, d});
+    exact.face_neighbour.push_back(across);
+  };
+  exact.face_offset = {0};
+  for (int c = 0; c < 2; ++c) {
+    face(1, 0, 0, (7 + 7 * c) * 1e-3, c == 0 ? 1 : -1);
+    face(-1, 0, 0, -7 * c * 1e-3, c == 0 ? -1 : 0);
+    face(0, 1, 0, 4e-3, -1);
+    face(0, -1, 0, 0.0, -1);
+    face(0, 0, 1, 4e-3, -1);
+    face(0, 0, -1, 0.0, -1);
+    exact.face_offset.push_back(exact.face_neighbour.size());
+  }
+  ASSERT_EQ(exact.validate(), "");
+  EXPECT_EQ(exact.lattice_cell_of(Vec3(7.5e-3, 1e-3, 1e-3)), 0);  // the voxel on the face
+  EXPECT_EQ(exact.cell_of(Vec3(7.5e-3, 1e-3, 1e-3)), 1);
+  EXPECT_EQ(exact.cell_of(Vec3(6.5e-3, 1e-3, 1e-3)), 0);
+  EXPECT_EQ(exact.cell_of(Vec3(14.5e-3, 1e-3, 1e-3)), -1);  // beyond the lattice and the mesh
+  EXPECT_EQ(exact.voidage_volumes(), exact.volumes);
+  Coupler walked(exact, eng);
+  walked.map(eng);
+  walked.deposit_voidage(eng, f);
+  EXPECT_NEAR(f.voidage[0], 1.0 - phi, 1e-12);
+  EXPECT_NEAR(f.voidage[1], 1.0 - phi, 1e-12);
+  const double solid = (1.0 - f.voidage[0]) * 112e-9 + (1.0 - f.voidage[1]) * 112e-9;
+  EXPECT_NEAR(solid, 224 * t.shape.volume(), 1e-12 * solid);
+  // A broken face list is refused with what is wrong.
+  FluidMesh broken = exact;
+  broken.face_neighbour[0] = 7;
+  EXPECT_NE(broken.validate().find("face 0 names neighbour cell 7 of 2"), std::string::npos)
+      << broken.validate();
+}
+
 // Scenario: the gas lift the check estimates for a packed bed (the model's drag at voidage 0.4
 // over the weight less buoyancy) against the minimum fluidization velocity of Wen & Yu (Chem.
 // Eng. Prog. Symp. Ser. 62 (1966) 100: Re_mf = sqrt(33.7^2 + 0.0408 Ar) - 33.7, a correlation

@@ -3,11 +3,14 @@
 // follow MODEL.md section 4.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "foam_harness.hpp"
+#include "server/mesh_message.hpp"
 #include "gas_reference.hpp"
 
 namespace bedsim::test {
@@ -189,6 +192,60 @@ TEST(FluidColumn, CylinderOGridKeepsPlugFlowAxialAndMapsItsLattice) {
         << "voxel " << v << " names cell " << c;
   }
   EXPECT_NEAR(static_cast<double>(inside) / lattice.cell_size(), volume / box, 0.03 * volume / box);
+
+  // The DEM's point location on this mesh (the lattice and the cells' faces bedsimFoam sends):
+  // uniform random points must fall into each cell in proportion to its volume (OpenFOAM's
+  // own), which is what makes the voidage unbiased. 1e7 points over the 1260 cells, 5900 to
+  // 8700 each (1.1 to 1.3 % counting noise): every cell within 7 % (5 sigma) of its share and
+  // the rms within 2 %. The lattice alone fails this where cell faces pass through voxel centres
+  // (the four core cells on the axis take 1.3 times their share): asserted too, so that the
+  // test shows what the faces are for.
+  const dem::FluidMesh exact = dem::to_fluid_mesh(mesh);
+  ASSERT_TRUE(exact.has_faces());
+  ASSERT_EQ(exact.validate(), "");
+  dem::FluidMesh coarse = exact;
+  coarse.face_offset.clear();
+  std::vector<double> hits(exact.cell_count, 0.0), coarse_hits(exact.cell_count, 0.0);
+  std::uint64_t state = 2025;
+  auto uniform = [&state]() {  // SplitMix64: reproducible, no library dependence
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return static_cast<double>((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
+  };
+  double located = 0.0, coarse_located = 0.0;
+  constexpr int kPoints = 10000000;
+  for (int n = 0; n < kPoints; ++n) {
+    const dem::Vec3 x(mesh.bounds_min(0) + uniform() * (mesh.bounds_max(0) - mesh.bounds_min(0)),
+                      mesh.bounds_min(1) + uniform() * (mesh.bounds_max(1) - mesh.bounds_min(1)),
+                      mesh.bounds_min(2) + uniform() * (mesh.bounds_max(2) - mesh.bounds_min(2)));
+    const std::int32_t c = exact.cell_of(x);
+    if (c >= 0) {
+      hits[static_cast<std::size_t>(c)] += 1.0;
+      located += 1.0;
+    }
+    const std::int32_t l = coarse.cell_of(x);
+    if (l >= 0) {
+      coarse_hits[static_cast<std::size_t>(l)] += 1.0;
+      coarse_located += 1.0;
+    }
+  }
+  // Points that find a cell: those inside the mesh (its faceted wall), V / V_box of them.
+  EXPECT_NEAR(located / kPoints, volume / box, 0.005 * volume / box);
+  double worst = 0.0, sum2 = 0.0, coarse_worst = 0.0;
+  for (std::size_t c = 0; c < exact.cell_count; ++c) {
+    const double share = exact.volumes[c] / volume;
+    const double d = hits[c] / (located * share) - 1.0;
+    worst = std::max(worst, std::abs(d));
+    sum2 += d * d;
+    coarse_worst = std::max(coarse_worst, std::abs(coarse_hits[c] / (coarse_located * share) - 1.0));
+  }
+  const double rms = std::sqrt(sum2 / static_cast<double>(exact.cell_count));
+  std::printf("O-grid point location: cells within %.1f %% of their volume share (rms %.1f %%); "
+              "the lattice alone %.1f %%\n", 100.0 * worst, 100.0 * rms, 100.0 * coarse_worst);
+  EXPECT_LT(worst, 0.07);
+  EXPECT_LT(rms, 0.02);
+  EXPECT_GT(coarse_worst, 0.2);
 }
 
 }  // namespace

@@ -2,12 +2,14 @@
 // (rank 0 holds the socket, gathers and scatters the fields) must reach the same steady
 // state within solver tolerance.
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 
 #include <gtest/gtest.h>
 
 #include "foam_harness.hpp"
 #include "gas_reference.hpp"
+#include "server/mesh_message.hpp"
 #include "sphere_bed.hpp"
 
 namespace bedsim::test {
@@ -74,6 +76,35 @@ TEST(FluidParallel, TwoRanksReachTheSerialSteadyState) {
   for (int v = 0; v < parallel.mesh.lattice().cell_size(); ++v) {
     ASSERT_GE(parallel.mesh.lattice().cell(v), 0) << "voxel " << v;
     ASSERT_GE(serial.mesh.lattice().cell(v), 0) << "voxel " << v;
+  }
+
+  // The cells' faces in both numberings: a walk from cell 0 to random points (across the
+  // ranks' boundary at z = 30 mm in the decomposed numbering, whose faces name the other
+  // rank's cells by their global index) ends in the cell of the same centre, which is the
+  // cell the box's voxels name.
+  const dem::FluidMesh faces_serial = dem::to_fluid_mesh(serial.mesh);
+  const dem::FluidMesh faces_parallel = dem::to_fluid_mesh(parallel.mesh);
+  ASSERT_EQ(faces_serial.validate(), "");
+  ASSERT_EQ(faces_parallel.validate(), "");
+  ASSERT_TRUE(faces_parallel.has_faces());
+  std::uint64_t state = 7;
+  auto uniform = [&state]() {  // SplitMix64
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return static_cast<double>((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
+  };
+  for (int n = 0; n < 2000; ++n) {
+    dem::Vec3 x;
+    for (int d = 0; d < 3; ++d) {
+      x[d] = serial.mesh.bounds_min(d) +
+             (0.001 + 0.998 * uniform()) * (serial.mesh.bounds_max(d) - serial.mesh.bounds_min(d));
+    }
+    const std::int32_t a = faces_serial.walk(0, x), b = faces_parallel.walk(0, x);
+    ASSERT_GE(a, 0) << n;
+    ASSERT_GE(b, 0) << n;
+    ASSERT_LT((faces_serial.centres[a] - faces_parallel.centres[b]).norm(), 1e-12) << n;
+    ASSERT_EQ(faces_parallel.lattice_cell_of(x), b) << n;
   }
 
   for (const char* key : {"dp_inlet_outlet", "T_out", "mass_flow_out", "H_out"}) {
