@@ -94,6 +94,7 @@ public:
         scalar Qconduction = 0;     //!< [W]
         scalar continuityError = 0; //!< [-]
         scalar courantMax = 0;      //!< [-]
+        vector courantWhere = Zero; //!< centre of the cell that has it [m]
         scalar residualU = 0;       //!< [-]
         scalar residualH = 0;       //!< [-]
         scalar residualP = 0;       //!< [-]
@@ -189,6 +190,7 @@ public:
             {
                 continuityError = 0;
                 courantMax = 0;
+                courantWhere = Zero;
                 return;
             }
 
@@ -198,11 +200,33 @@ public:
                 dt*gSum(mag(contErr.primitiveField())*mesh.V().field())
                /max(gSum(epsRho.primitiveField()*mesh.V().field()), VSMALL);
 
-            courantMax = 0.5*dt*gMax
+            const scalarField cellCourant
             (
-                fvc::surfaceSum(mag(phi))().primitiveField()
+                0.5*dt*fvc::surfaceSum(mag(phi))().primitiveField()
                /epsRho.primitiveField()/mesh.V().field()
             );
+            courantMax = gMax(cellCourant);
+
+            // Where it is (for the log: a diverging gas starts somewhere):
+            // the centre of the cell, from the rank that holds it (the
+            // lowest such rank)
+            label local = -1;
+            forAll(cellCourant, celli)
+            {
+                if (cellCourant[celli] == courantMax)
+                {
+                    local = celli;
+                    break;
+                }
+            }
+            label holder = local >= 0 ? Pstream::myProcNo() : Pstream::nProcs();
+            reduce(holder, minOp<label>());
+            courantWhere = Zero;
+            if (holder == Pstream::myProcNo())
+            {
+                courantWhere = mesh.C()[local];
+            }
+            reduce(courantWhere, sumOp<vector>());
         }
 
         //- Write every value into a diagnostics map of the wire (keys kept
@@ -235,6 +259,7 @@ public:
                 << massFlowIn << '/' << massFlowOut << " kg/s, H in/out = "
                 << Hin << '/' << Hout << " W, Q_particles = " << Qparticles
                 << " W, T_out = " << Tout << " K, Co = " << courantMax
+                << " at " << courantWhere << " m"
                 << ", continuity " << continuityError << endl;
         }
 };
