@@ -266,6 +266,10 @@ void DemServer::receive_mesh() {
 
 void DemServer::report_voidage_lattice() const {
   const FluidMesh& mesh = coupler_->mesh();
+  if (mesh.has_faces()) {
+    spdlog::info("fluid cells: points placed by the lattice and the cells' faces (exact)");
+    return;
+  }
   const std::vector<double>& sampled = coupler_->voidage_volumes();
   double worst = 0.0, sum2 = 0.0;
   std::size_t differ = 0, worst_cell = 0;
@@ -278,10 +282,6 @@ void DemServer::report_voidage_lattice() const {
       worst = d;
       worst_cell = c;
     }
-  }
-  if (mesh.has_faces()) {
-    spdlog::info("fluid cells: points placed by the lattice and the cells' faces (exact)");
-    return;
   }
   if (differ == 0) {
     spdlog::info("voidage lattice: its voxels tile every fluid cell");
