@@ -102,6 +102,15 @@ int main(int argc, char** argv) {
   sweep_cmd->add_flag("--force", sweep.force, "Replace a different sweep (or anything else) in --out");
   bool sweep_no_plot = false;
   sweep_cmd->add_flag("--no-plot", sweep_no_plot, "Do not plot at the end");
+  std::string sweep_measures, sweep_reference;
+  std::vector<std::string> sweep_reference_values;
+  sweep_cmd->add_option("--measures", sweep_measures,
+                        "series.csv columns to chart against the points' wall time (error against "
+                        "cost, Pareto front): A,B,...");
+  sweep_cmd->add_option("--reference", sweep_reference,
+                        "The point (directory name) whose values are the reference (default the costliest)");
+  sweep_cmd->add_option("--reference-value", sweep_reference_values,
+                        "COL=VALUE: an analytic or experimental reference for a measure");
 
   std::vector<std::string> plot_dirs;
   std::string plot_out;
@@ -118,6 +127,16 @@ int main(int argc, char** argv) {
                        "temperature from it (MODEL.md 7.1)")
       ->check(CLI::ExistingFile);
   plot_cmd->add_flag("--no-images", plot_no_images, "Skip the bed images");
+  std::string plot_measures, plot_reference;
+  std::vector<std::string> plot_reference_values;
+  plot_cmd->add_option("--measures", plot_measures,
+                       "series.csv columns to chart as error against wall time, with the Pareto "
+                       "front (speed_accuracy.png/.csv): A,B,...");
+  plot_cmd->add_option("--reference", plot_reference,
+                       "The run (directory name; a sweep: point directory) whose values are the "
+                       "reference (default the costliest run)");
+  plot_cmd->add_option("--reference-value", plot_reference_values,
+                       "COL=VALUE: an analytic or experimental reference for a measure");
 
   bool markdown = false;
   std::string curve_dir;
@@ -141,6 +160,11 @@ int main(int argc, char** argv) {
   if (*replay_cmd) return bedsim::orch::replay_command(replay);
   if (*sweep_cmd) {
     sweep.plot = !sweep_no_plot;
+    if (!sweep_measures.empty()) sweep.plot_args = {"--measures", sweep_measures};
+    if (!sweep_reference.empty()) sweep.plot_args.insert(sweep.plot_args.end(), {"--reference", sweep_reference});
+    for (const std::string& v : sweep_reference_values) {
+      sweep.plot_args.insert(sweep.plot_args.end(), {"--reference-value", v});
+    }
     return bedsim::orch::sweep_command(sweep);
   }
   if (*plot_cmd) {
@@ -152,6 +176,11 @@ int main(int argc, char** argv) {
       if (!value->empty()) command.insert(command.end(), {flag, *value});
     }
     if (plot_no_images) command.push_back("--no-images");
+    if (!plot_measures.empty()) command.insert(command.end(), {"--measures", plot_measures});
+    if (!plot_reference.empty()) command.insert(command.end(), {"--reference", plot_reference});
+    for (const std::string& v : plot_reference_values) {
+      command.insert(command.end(), {"--reference-value", v});
+    }
     std::vector<char*> args;
     for (std::string& a : command) args.push_back(a.data());
     args.push_back(nullptr);

@@ -448,7 +448,9 @@ int sweep_command(const SweepOptions& o) {
 
   // 4. The plots, overlaid per varied key.
   if (o.plot && failed.size() < unique.size()) {
-    const int rc = run_child({"/usr/bin/python3", bin + "/bedsim_plot.py", out.string()});
+    std::vector<std::string> plot = {"/usr/bin/python3", bin + "/bedsim_plot.py", out.string()};
+    plot.insert(plot.end(), o.plot_args.begin(), o.plot_args.end());
+    const int rc = run_child(plot);
     if (rc != 0) {
       std::cerr << fmt::format("bedsim sweep: the plots failed (exit {}); the runs are complete: "
                                "`bedsim plot {}` tries again\n",

@@ -39,6 +39,9 @@ struct SweepOptions {
   bool grid = false;                // --grid: every combination instead of one at a time
   bool force = false;               // --force: replace a different sweep in --out
   bool plot = true;                 // plot the points at the end
+  /// Extra arguments of the final plot (--measures, --reference, --reference-value: the
+  /// speed-accuracy chart); not part of what the sweep is (sweep.json).
+  std::vector<std::string> plot_args;
 };
 
 /// `bedsim sweep`: returns 0 when every point is done, 130 when interrupted (the same command

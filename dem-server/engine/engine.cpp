@@ -51,11 +51,29 @@ Engine::Engine(std::vector<Material> materials, std::vector<ParticleType> types,
     t.inv_mass = 1.0 / t.mass;
     t.inertia = rho * t.shape.inertia_per_density();
     t.inv_inertia = t.inertia.cwiseInverse();
-    t.bounding_radius = t.shape.bounding_radius();
     t.equivalent_radius = 0.5 * t.shape.equivalent_diameter();
-    t.sphere = t.shape.is_sphere();
-    r_min = std::min(r_min, std::min({t.shape.params().a, t.shape.params().b,
-                                      t.shape.params().c}));
+    if (t.clump.active()) {
+      t.bounding_radius = t.clump.bounding_radius();
+      t.half_extents = t.clump.half_extents();
+      t.sphere = false;
+      r_min = std::min(r_min, t.clump.radius);
+      clumps_ = true;
+      clump_max_ = std::max(clump_max_, t.clump.count);
+    } else {
+      t.bounding_radius = t.shape.bounding_radius();
+      t.half_extents = t.shape.half_extents();
+      t.sphere = t.shape.is_sphere();
+      r_min = std::min(r_min, std::min({t.shape.params().a, t.shape.params().b,
+                                        t.shape.params().c}));
+    }
+  }
+  for (const ParticleType& t : types_) {
+    if (clumps_ && !t.clump.active()) {
+      throw std::invalid_argument(
+          "Engine: particle type '" + t.name + "' is a super-ellipsoid in a scene with "
+          "multi-sphere types: contacts between the two models are not modelled; give every "
+          "type the same contact model");
+    }
   }
   for (const Wall& w : walls_) {
     if (w.material >= materials_.size()) {
@@ -225,6 +243,10 @@ std::size_t Engine::add_particle(std::uint16_t type, const Vec3& x, const Quat& 
   fluid_.resize(i + 1);
   exchange_.reset(i + 1);
   wall_state_.resize((i + 1) * walls_.size());
+  if (clumps_) {
+    wall_sub_xi_.resize((i + 1) * walls_.size() * static_cast<std::size_t>(clump_max_),
+                        Vec3::Zero());
+  }
   forces_ready_ = false;
   return i;
 }
@@ -333,6 +355,11 @@ void Engine::rebuild_list() {
                                  std::max(settings_.skin, max_skin_));
   list_.build(p_.x, radius_, skin, settings_.domain_lo, settings_.domain_hi);
   NeighborList::transfer(old_list_, old_pair_state_, list_, pair_state_, PairState{});
+  if (clumps_) {
+    std::swap(sub_springs_, old_sub_springs_);
+    NeighborList::transfer(old_list_, old_sub_springs_, list_, sub_springs_,
+                           std::vector<SubSpring>{});
+  }
   pair_result_.assign(list_.pair_count(), PairResult{});
   pair_touching_.assign(list_.pair_count(), 0);
   ++counters_.list_builds;
@@ -349,6 +376,8 @@ void Engine::pair_pass() {
   std::uint64_t box_tests = 0, narrow_calls = 0, contacts = 0;
   const std::size_t threads = static_cast<std::size_t>(omp_get_max_threads());
   if (thread_stats_.size() < threads) thread_stats_.resize(threads);
+  if (clumps_ && sub_scratch_.size() < threads) sub_scratch_.resize(threads);
+  if (clumps_ && sub_springs_.size() != list_.pair_count()) sub_springs_.resize(list_.pair_count());
 
 #pragma omp parallel reduction(+ : box_tests, narrow_calls, contacts) if (n >= kParallelParticles)
   {
@@ -375,6 +404,41 @@ void Engine::pair_pass() {
         bool touching = false;
         const Vec3 d = p_.x[j] - p_.x[i];
         const double dist2 = d.squaredNorm();
+        if (clumps_) {
+          const double reach = ti.bounding_radius + tj.bounding_radius;
+          double gap = 0.0;
+          if (dist2 < reach * reach) {
+            ++narrow_calls;
+            std::uint64_t tests = 0;
+            touching = clump_pair(i, j, p, dt, pr, sub_scratch_[static_cast<std::size_t>(
+                                                      omp_get_thread_num())],
+                                  gap, tests);
+            box_tests += tests;
+          } else {
+            gap = std::sqrt(dist2) - reach;
+          }
+          ps.clear = !touching && gap > 0.0 ? kGapShare * gap : 0.0;
+          if (!touching) {
+            ps.touching = 0;
+            pair_touching_[p] = 0;
+            pr = PairResult{};
+            continue;
+          }
+          ++contacts;
+          if (conduct) {
+            const Material& mi = materials_[ti.material];
+            const Material& mj = materials_[tj.material];
+            const double R_c = contact_radius(heat.contact_radius, ti.equivalent_radius,
+                                              tj.equivalent_radius,
+                                              mi.compliance() + mj.compliance(), pr.normal_force,
+                                              pr.overlap);
+            pr.conductance = conduction_factor(mi.conductivity, mj.conductivity) * R_c;
+            pr.heat = pr.conductance * (p_.temperature[j] - p_.temperature[i]);
+          }
+          ps.touching = 1;
+          pair_touching_[p] = 1;
+          continue;
+        }
         if (ti.sphere && tj.sphere) {
           // Analytic sphere-sphere contact.
           const double ri = ti.shape.params().a, rj = tj.shape.params().a;
@@ -464,6 +528,7 @@ void Engine::particle_pass() {
       const PairResult& pr = pair_result_[p];
       F -= pr.force;
       T -= (pr.point - p_.x[i]).cross(pr.force);
+      if (clumps_) T -= pr.couple;
       q_pp += pr.heat;
     }
     for (std::uint32_t k = list_.rbegin(i); k < list_.rend(i); ++k) {
@@ -472,6 +537,7 @@ void Engine::particle_pass() {
       const PairResult& pr = pair_result_[p];
       F += pr.force;
       T += (pr.point - p_.x[i]).cross(pr.force);
+      if (clumps_) T += pr.couple;
       q_pp -= pr.heat;
     }
     for (std::size_t w = 0; w < n_walls; ++w) {
@@ -493,6 +559,25 @@ void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double
   WallState& ws = wall_state_[i * walls_.size() + w];
   const ParticleType& t = types_[p_.type[i]];
   const Vec3& x = p_.x[i];
+  // Conduction through the wall contact: the particle's equal-volume sphere on the wall under
+  // the contact's normal force (summed over a clump's spheres).
+  const auto conduct = [&](double f_n, double overlap) {
+    const HeatSettings& heat = settings_.heat;
+    if (!(heat.enabled && heat.particle_wall && wall.thermal == WallThermal::Isothermal)) return;
+    const Material& mp = materials_[t.material];
+    const Material& mw = materials_[wall.material];
+    const double R_c = contact_radius(heat.contact_radius, t.equivalent_radius, 0.0,
+                                      mp.compliance() + mw.compliance(), f_n, overlap);
+    const double conductance = conduction_factor(mp.conductivity, mw.conductivity) * R_c;
+    q_wall += conductance * (wall.temperature - p_.temperature[i]);
+    if (capture_wall_conductance_) frozen_wall_conductance_[i * walls_.size() + w] = conductance;
+  };
+  if (t.clump.active()) {
+    double f_n = 0.0, overlap = 0.0;
+    ws.touching = clump_wall_contact(i, w, F, T, f_n, overlap) ? 1 : 0;
+    if (ws.touching) conduct(f_n, overlap);
+    return;
+  }
   ContactPoint cp;
   bool touching = false;
   if (wall.kind == Wall::Kind::Plane) {
@@ -543,16 +628,140 @@ void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double
                                      v_rel, settings_.dt, ws.xi, f_n);
   F -= f_wall;
   T -= (cp.point - x).cross(f_wall);
-  const HeatSettings& heat = settings_.heat;
-  if (heat.enabled && heat.particle_wall && wall.thermal == WallThermal::Isothermal) {
-    const Material& mp = materials_[t.material];
-    const Material& mw = materials_[wall.material];
-    const double R_c = contact_radius(heat.contact_radius, t.equivalent_radius, 0.0,
-                                      mp.compliance() + mw.compliance(), f_n, cp.overlap);
-    const double conductance = conduction_factor(mp.conductivity, mw.conductivity) * R_c;
-    q_wall += conductance * (wall.temperature - p_.temperature[i]);
-    if (capture_wall_conductance_) frozen_wall_conductance_[i * walls_.size() + w] = conductance;
+  conduct(f_n, cp.overlap);
+}
+
+bool Engine::clump_wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double& f_n_sum,
+                                double& overlap_max) {
+  const Wall& wall = walls_[w];
+  const ParticleType& t = types_[p_.type[i]];
+  const MultiSphere& c = t.clump;
+  const Vec3& x = p_.x[i];
+  const Vec3 axis = p_.R[i].col(2);
+  Vec3* xi = &wall_sub_xi_[(i * walls_.size() + w) * static_cast<std::size_t>(clump_max_)];
+  const double r = c.radius;
+  if (!wall_state_[i * walls_.size() + w].touching) {
+    // Out of the wall's reach altogether (the springs are all zero after a step apart).
+    if (wall.kind == Wall::Kind::Plane) {
+      if ((x - wall.point).dot(wall.direction) >= t.bounding_radius) return false;
+    } else {
+      const Vec3 rel = x - wall.point;
+      if ((rel - rel.dot(wall.direction) * wall.direction).norm() + t.bounding_radius <= wall.radius) {
+        return false;
+      }
+    }
   }
+  bool any = false;
+  for (int k = 0; k < c.count; ++k) {
+    const Vec3 centre = x + c.z(k) * axis;
+    ContactPoint cp;
+    bool touching = false;
+    if (wall.kind == Wall::Kind::Plane) {
+      const double dist = (centre - wall.point).dot(wall.direction);
+      if (dist < r) {
+        cp.normal = -wall.direction;
+        cp.overlap = r - dist;
+        cp.point = centre - (r - 0.5 * cp.overlap) * wall.direction;
+        touching = true;
+      }
+    } else {
+      const Vec3 rel = centre - wall.point;
+      const Vec3 radial = rel - rel.dot(wall.direction) * wall.direction;
+      const double r_axis = radial.norm();
+      if (r_axis + r > wall.radius && r_axis > 0.0) {
+        cp.normal = radial / r_axis;
+        cp.overlap = r_axis + r - wall.radius;
+        cp.point = centre + (r - 0.5 * cp.overlap) * cp.normal;
+        touching = true;
+      }
+    }
+    if (!touching) {
+      xi[k].setZero();
+      continue;
+    }
+    any = true;
+    const Vec3 v_rel = -(p_.v[i] + p_.omega[i].cross(cp.point - x));
+    double f_n = 0.0;
+    const Vec3 f_wall = spring_dashpot(settings_.particle_wall, t.mass, cp.normal, cp.overlap,
+                                       v_rel, settings_.dt, xi[k], f_n);
+    F -= f_wall;
+    T -= (cp.point - x).cross(f_wall);
+    f_n_sum += f_n;
+    overlap_max = std::max(overlap_max, cp.overlap);
+  }
+  return any;
+}
+
+bool Engine::clump_pair(std::size_t i, std::size_t j, std::size_t p, double dt, PairResult& pr,
+                        std::vector<SubSpring>& scratch, double& gap, std::uint64_t& tests) {
+  const ParticleType& ti = types_[p_.type[i]];
+  const ParticleType& tj = types_[p_.type[j]];
+  const MultiSphere& A = ti.clump;
+  const MultiSphere& B = tj.clump;
+  const Vec3 &xa = p_.x[i], &xb = p_.x[j];
+  const Vec3 ea = p_.R[i].col(2), eb = p_.R[j].col(2);
+  // The centres lie on the two axis segments: farther apart than the two radii, no sphere
+  // pair can touch, and the excess is a clearance.
+  const double rsum = A.radius + B.radius;
+  const double seg2 = segment_distance2(xa + A.z(0) * ea, xa + A.z(A.count - 1) * ea,
+                                        xb + B.z(0) * eb, xb + B.z(B.count - 1) * eb);
+  std::vector<SubSpring>& springs = sub_springs_[p];
+  if (seg2 >= rsum * rsum) {
+    gap = std::sqrt(seg2) - rsum;
+    springs.clear();
+    return false;
+  }
+  gap = 0.0;
+  const ContactLaw& law = settings_.particle_particle;
+  const double m_eff = ti.mass * tj.mass / (ti.mass + tj.mass);
+  scratch.clear();
+  std::size_t old = 0;  // the springs of the last step, in (ia, ib) order: merged
+  Vec3 force = Vec3::Zero(), moment_i = Vec3::Zero();
+  Vec3 point_sum = Vec3::Zero();
+  double f_n_sum = 0.0, overlap_max = 0.0;
+  tests += for_each_sphere_contact(
+      A, xa, ea, B, xb, eb, [&](int ia, int ib, const Vec3& ca, const Vec3& cb) {
+        const Vec3 d = cb - ca;
+        const double dist = d.norm();
+        if (!(dist > 0.0)) return;  // coincident centres: no direction (not reached in practice)
+        SubSpring s;
+        s.ia = static_cast<std::uint16_t>(ia);
+        s.ib = static_cast<std::uint16_t>(ib);
+        const std::uint32_t key = (static_cast<std::uint32_t>(ia) << 16) | s.ib;
+        while (old < springs.size() &&
+               ((static_cast<std::uint32_t>(springs[old].ia) << 16) | springs[old].ib) < key) {
+          ++old;
+        }
+        if (old < springs.size() && springs[old].ia == s.ia && springs[old].ib == s.ib) {
+          s.xi = springs[old].xi;
+        }
+        const Vec3 n = d / dist;
+        s.overlap = rsum - dist;
+        const Vec3 point = ca + (A.radius - 0.5 * s.overlap) * n;
+        const Vec3 v_rel = (p_.v[j] + p_.omega[j].cross(point - xb)) -
+                           (p_.v[i] + p_.omega[i].cross(point - xa));
+        double f_n = 0.0;
+        const Vec3 f = spring_dashpot(law, m_eff, n, s.overlap, v_rel, dt, s.xi, f_n);
+        force += f;
+        moment_i += (point - xa).cross(f);
+        point_sum += point;
+        f_n_sum += f_n;
+        overlap_max = std::max(overlap_max, s.overlap);
+        scratch.push_back(s);
+      });
+  springs.assign(scratch.begin(), scratch.end());
+  if (scratch.empty()) return false;  // within reach of the segments, but no sphere pair overlaps
+  // One force at the mean contact point plus the couple that makes the moments exact:
+  // sum (p_k - x) x f_k = (P - x) x F + C for every x, C = sum (p_k - P) x f_k.
+  const Vec3 P = point_sum / static_cast<double>(scratch.size());
+  pr.force = force;
+  pr.point = P;
+  pr.couple = moment_i - (P - xa).cross(force);
+  pr.normal_force = f_n_sum;
+  pr.overlap = overlap_max;
+  pr.heat = 0.0;
+  pr.conductance = 0.0;
+  return true;
 }
 
 void Engine::fluid_forcing(std::size_t i, Vec3& F, double& q_conv) {
@@ -649,6 +858,12 @@ double Engine::spring_energy() const {
   const ContactLaw& pp = settings_.particle_particle;
   for (std::size_t p = 0; p < pair_result_.size(); ++p) {
     if (!pair_state_[p].touching) continue;
+    if (clumps_) {
+      for (const SubSpring& s : sub_springs_[p]) {
+        e += 0.5 * pp.k_n * s.overlap * s.overlap + 0.5 * pp.k_t * s.xi.squaredNorm();
+      }
+      continue;
+    }
     const double d = pair_result_[p].overlap;
     e += 0.5 * pp.k_n * d * d + 0.5 * pp.k_t * pair_state_[p].xi.squaredNorm();
   }
@@ -659,6 +874,19 @@ double Engine::spring_energy() const {
     for (std::size_t w = 0; w < walls_.size(); ++w) {
       if (!wall_state_[i * walls_.size() + w].touching) continue;
       const Wall& wall = walls_[w];
+      if (t.clump.active()) {
+        const Vec3 axis = p_.R[i].col(2);
+        const Vec3* xi = &wall_sub_xi_[(i * walls_.size() + w) * static_cast<std::size_t>(clump_max_)];
+        for (int k = 0; k < t.clump.count; ++k) {
+          const Vec3 rel = p_.x[i] + t.clump.z(k) * axis - wall.point;
+          const double d = wall.kind == Wall::Kind::Plane
+                               ? t.clump.radius - rel.dot(wall.direction)
+                               : (rel - rel.dot(wall.direction) * wall.direction).norm() +
+                                     t.clump.radius - wall.radius;
+          if (d > 0.0) e += 0.5 * pw.k_n * d * d + 0.5 * pw.k_t * xi[k].squaredNorm();
+        }
+        continue;
+      }
       ContactPoint cp;
       const Pose pose{p_.x[i], p_.R[i]};
       const ContactStatus st =
@@ -720,6 +948,17 @@ void Engine::save_state(State& s) const {
   s.pair_touching = frozen_ ? pair_touching_ : std::vector<std::uint8_t>();
   s.frozen_pair_conductance = frozen_pair_conductance_;
   s.frozen_wall_conductance = frozen_wall_conductance_;
+  s.sub_offset.clear();
+  s.sub_spring.clear();
+  if (clumps_) {
+    s.sub_offset.reserve(sub_springs_.size() + 1);
+    s.sub_offset.push_back(0);
+    for (const auto& v : sub_springs_) {
+      s.sub_spring.insert(s.sub_spring.end(), v.begin(), v.end());
+      s.sub_offset.push_back(s.sub_spring.size());
+    }
+  }
+  s.wall_sub_xi = wall_sub_xi_;
 }
 
 void Engine::load_state(const State& s) {
@@ -743,6 +982,29 @@ void Engine::load_state(const State& s) {
   sweep_.assign(n, 0.0);
   list_.restore(s.list_offset, s.list_second, s.list_reference, s.list_skin, s.list_builds);
   pair_state_ = s.pair_state;
+  sub_springs_.clear();
+  wall_sub_xi_.clear();
+  if (clumps_) {
+    const std::size_t pairs = list_.pair_count();
+    const std::size_t walls_sub = n * walls_.size() * static_cast<std::size_t>(clump_max_);
+    if (s.sub_offset.size() != pairs + 1 || s.sub_offset.back() != s.sub_spring.size() ||
+        s.wall_sub_xi.size() != walls_sub) {
+      throw std::invalid_argument("Engine::load_state: the multi-sphere contact springs do not "
+                                  "match the pair list (a state of another contact model?)");
+    }
+    sub_springs_.resize(pairs);
+    for (std::size_t p = 0; p < pairs; ++p) {
+      if (s.sub_offset[p] > s.sub_offset[p + 1]) {
+        throw std::invalid_argument("Engine::load_state: multi-sphere spring offsets decrease");
+      }
+      sub_springs_[p].assign(s.sub_spring.begin() + static_cast<std::ptrdiff_t>(s.sub_offset[p]),
+                             s.sub_spring.begin() + static_cast<std::ptrdiff_t>(s.sub_offset[p + 1]));
+    }
+    wall_sub_xi_ = s.wall_sub_xi;
+  } else if (!s.sub_offset.empty() || !s.sub_spring.empty() || !s.wall_sub_xi.empty()) {
+    throw std::invalid_argument("Engine::load_state: the state holds multi-sphere contact "
+                                "springs but this scene has no multi-sphere types");
+  }
   // Pair results are recomputed by the next force evaluation; the stored forces F, T and heat
   // rates of the particles carry the last evaluation, which is all the next half kick needs.
   pair_result_.assign(list_.pair_count(), PairResult{});

@@ -226,6 +226,14 @@ class Engine {
     /// motion since it was measured (> 0: the pair cannot touch, its tests are skipped).
     double clear = 0.0;
   };
+  /// The tangential spring of one touching sphere pair of two multi-sphere clumps (sphere
+  /// ia of the pair's first particle, ib of its second), and its overlap (m).
+  struct SubSpring {
+    std::uint16_t ia = 0, ib = 0;
+    std::uint32_t pad = 0;  // explicit, so that checkpoints hold no uninitialised bytes
+    double overlap = 0.0;
+    Vec3 xi = Vec3::Zero();
+  };
   /// Per particle-wall state.
   struct WallState {
     Vec3 xi = Vec3::Zero();
@@ -246,6 +254,9 @@ class Engine {
     double normal_force = 0.0;   // N
     double overlap = 0.0;        // m
     double conductance = 0.0;    // W/K (Eq. 19 without the temperature difference)
+    /// Multi-sphere pairs: the couple of the sub-contacts' forces about `point`, on the second
+    /// particle (N m; the first receives its opposite); 0 for single contacts.
+    Vec3 couple = Vec3::Zero();
   };
 
   void compute_forces(bool rebuild);
@@ -256,6 +267,16 @@ class Engine {
   void particle_pass();
   void rebuild_list();
   void wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double& Q_wall);
+  /// The sphere-wall contacts of a multi-sphere particle i with wall w: the summed force
+  /// (on the wall, N) into F, T as wall_contact; returns whether any touches, and the summed
+  /// normal force and deepest overlap for the conduction.
+  bool clump_wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double& f_n_sum,
+                          double& overlap_max);
+  /// The contact of two multi-sphere particles i, j (listed pair p): the sum of their
+  /// overlapping sphere pairs into pr, the springs in sub_springs_[p]. Returns touching;
+  /// [out] gap: a certified lower bound on their distance when not touching (m).
+  bool clump_pair(std::size_t i, std::size_t j, std::size_t p, double dt, PairResult& pr,
+                  std::vector<SubSpring>& scratch, double& gap, std::uint64_t& tests);
   void fluid_forcing(std::size_t i, Vec3& F, double& Q_conv);
   /// Heat rates of the frozen network at the current temperatures (sets q_*, hA, beta).
   void frozen_rates();
@@ -288,6 +309,14 @@ class Engine {
   /// packed so that the particle pass reads one byte per pair, not a whole state).
   std::vector<std::uint8_t> pair_touching_;
   std::vector<WallState> wall_state_;  // size() x walls_.size()
+  // Multi-sphere clumps (empty unless the scene has them): per listed pair its touching
+  // sphere pairs' springs, in (ia, ib) order; per particle-wall-sphere the wall spring (m),
+  // clump_max_ entries per particle-wall.
+  bool clumps_ = false;
+  int clump_max_ = 0;
+  std::vector<std::vector<SubSpring>> sub_springs_, old_sub_springs_;
+  std::vector<Vec3> wall_sub_xi_;
+  std::vector<std::vector<SubSpring>> sub_scratch_;  // per thread
   bool capture_wall_conductance_ = false;  // freeze(): wall_contact fills frozen_wall_conductance_
 
   // Radial shells: per material on/off; per type the nodes' volume fractions and the faces'
@@ -333,6 +362,11 @@ struct Engine::State {
   bool frozen = false;
   std::vector<std::uint8_t> pair_touching;
   std::vector<double> frozen_pair_conductance, frozen_wall_conductance;
+  // Multi-sphere clumps (empty without): per listed pair the offset of its sphere-pair
+  // springs (pairs + 1), the springs, and the per particle-wall-sphere wall springs.
+  std::vector<std::uint64_t> sub_offset;
+  std::vector<SubSpring> sub_spring;
+  std::vector<Vec3> wall_sub_xi;
 };
 
 }  // namespace bedsim::dem

@@ -94,7 +94,7 @@ std::uint64_t insert_particles(Engine& engine, const InsertionSpec& spec) {
     const Quat q = spec.fixed_axis ? Quat::FromTwoVectors(Vec3::UnitZ(), spec.axis)
                                    : uniform_rotation(u1, u2, u3);
     const Mat3 R = q.toRotationMatrix();
-    const Vec3 half = aabb_half(R, type.shape.half_extents());
+    const Vec3 half = aabb_half(R, type.half_extents);
     bool inside = true;
     if (spec.region == InsertionSpec::Region::Box) {
       inside = ((x - half).array() >= spec.lo.array()).all() &&
@@ -118,9 +118,18 @@ std::uint64_t insert_particles(Engine& engine, const InsertionSpec& spec) {
       if ((p.x[j] - x).squaredNorm() >= reach * reach) return false;
       std::uint8_t axis = 0;
       const Pose pose_j{p.x[j], p.R[j]};
-      if (!obb_overlap(type.shape.half_extents(), pose, tj.shape.half_extents(), pose_j, axis,
-                       0.0)) {
+      if (!obb_overlap(type.half_extents, pose, tj.half_extents, pose_j, axis, 0.0)) {
         return false;
+      }
+      if (type.clump.active()) {
+        // Clumps: their capsules (the centres' segments grown by the radius) hold them; a
+        // capsule overlap counts as an overlap (conservative).
+        const MultiSphere &A = type.clump, &B = tj.clump;
+        const Vec3 ea = R.col(2), eb = p.R[j].col(2);
+        const double rsum = A.radius + B.radius;
+        return segment_distance2(x + A.z(0) * ea, x + A.z(A.count - 1) * ea,
+                                 p.x[j] + B.z(0) * eb, p.x[j] + B.z(B.count - 1) * eb) <
+               rsum * rsum;
       }
       WarmStart warm;
       ContactPoint cp;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "contact/force_law.hpp"
+#include "contact/multisphere.hpp"
 #include "contact/narrow_phase.hpp"
 #include "engine/math.hpp"
 #include "shape/superellipsoid.hpp"
@@ -34,12 +35,16 @@ struct ParticleType {
   Shape shape;
   std::size_t material = 0;
   int subparticles = 1;  // slabs along the axis for the voidage (MODEL.md Eq. 7)
+  /// The contact geometry: the super-ellipsoid itself (clump.count == 0) or a multi-sphere
+  /// clump standing for it (contact/multisphere.hpp); everything else is the shape's.
+  MultiSphere clump;
 
   // Derived by Scene::finish().
   double mass = 0.0, inv_mass = 0.0;  // kg, 1/kg
   Vec3 inertia = Vec3::Zero();         // principal moments, kg m^2
   Vec3 inv_inertia = Vec3::Zero();     // 1/(kg m^2)
-  double bounding_radius = 0.0;        // m
+  double bounding_radius = 0.0;        // m, of the contact geometry
+  Vec3 half_extents = Vec3::Zero();    // m, body-frame box of the contact geometry
   double equivalent_radius = 0.0;      // r = d_p / 2, m
   bool sphere = false;
 

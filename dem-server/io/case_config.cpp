@@ -32,6 +32,12 @@ const std::vector<KeySpec>& dem_keys() {
       {"particles.<name>.s2", "number", "-", "2", "Cross-section blockiness s2 (>= 2)"},
       {"particles.<name>.subparticles", "integer", "-", "5",
        "Slabs along the axis whose volumes go to the cells holding their centroids (MODEL.md Eq. 7)"},
+      {"particles.<name>.contact_model", "string", "-", "\"superellipsoid\"",
+       "Contact geometry: \"superellipsoid\" (the shape itself) or \"multisphere\" (`spheres` "
+       "glued spheres on the axis; mass, drag and heat stay the shape's; docs/dem.md)"},
+      {"particles.<name>.spheres", "integer", "-", "required for multisphere",
+       "Spheres of the multi-sphere clump: 1 (the equal-volume sphere) or 2 to 200 of radius a on "
+       "the axis, the end spheres touching the ends"},
       {"particles.<name>.count", "integer", "-", "0", "How many particles of this type to insert"},
       {"particles.<name>.initial_temperature", "number", "K", "293.15", "Temperature at insertion"},
       {"particles.<name>.insertion", "table", "-", "required if count > 0", "Insertion region"},
@@ -60,6 +66,12 @@ const std::vector<KeySpec>& dem_keys() {
       {"dem.dt", "number", "s", "required", "DEM time step"},
       {"dem.gravity", "vector3", "m/s^2", "[0, 0, -9.81]", "Gravity"},
       {"dem.skin", "number", "m", "a tenth of the smallest semi-axis", "Verlet skin of the neighbour list"},
+      {"dem.contact_tolerance", "number", "-", "1e-6",
+       "Contact solver: the midway Newton accepts a point when the normals' mismatch and the "
+       "potentials' difference / L are below this (docs/contact.md, Tolerances)"},
+      {"dem.contact_overlap_tolerance", "number", "-", "1e-8",
+       "Contact solver: ... and the overlap error it predicts is below this times L (the smallest "
+       "semi-axis of the pair)"},
       {"dem.domain_lo", "vector3", "m", "required", "Lower corner of the DEM domain (grid box; outside = escaped)"},
       {"dem.domain_hi", "vector3", "m", "required", "Upper corner of the DEM domain"},
       {"dem.particle_particle", "table", "-", "required", "Particle-particle contact law"},
@@ -222,6 +234,11 @@ DemCase read_dem_case(const toml::table& root, const std::string& file,
   s.dt = dem.positive("dt", dem.number("dt"));
   s.gravity = vec(dem.vector3("gravity", {0.0, 0.0, -9.81}));
   s.skin = dem.non_negative("skin", dem.number("skin", 0.0));
+  s.narrow_phase.tolerance = dem.in_range(
+      "contact_tolerance", dem.number("contact_tolerance", s.narrow_phase.tolerance), 1e-14, 1e-2);
+  s.narrow_phase.overlap_tolerance = dem.in_range(
+      "contact_overlap_tolerance",
+      dem.number("contact_overlap_tolerance", s.narrow_phase.overlap_tolerance), 1e-16, 1e-2);
   s.domain_lo = vec(dem.vector3("domain_lo"));
   s.domain_hi = vec(dem.vector3("domain_hi"));
   for (int d = 0; d < 3; ++d) {
@@ -251,6 +268,29 @@ DemCase read_dem_case(const toml::table& root, const std::string& file,
     const std::int64_t sub = p.integer("subparticles", 5);
     if (sub < 1 || sub > 1000) p.fail("subparticles", fmt::format("expected 1 to 1000, found {}", sub));
     t.subparticles = static_cast<int>(sub);
+    const std::string model =
+        p.choice("contact_model", "superellipsoid", {"superellipsoid", "multisphere"});
+    if (model == "multisphere") {
+      if (!p.has("spheres")) p.fail("spheres", "required with contact_model = \"multisphere\"");
+      const std::int64_t n = p.integer("spheres", 0);
+      if (n < 1 || n > kMaxClumpSpheres) {
+        p.fail("spheres", fmt::format("expected 1 to {}, found {}", kMaxClumpSpheres, n));
+      }
+      try {
+        t.clump = MultiSphere::of(*shape, static_cast<int>(n));
+      } catch (const std::invalid_argument& e) {
+        p.fail("spheres", e.what());
+      }
+    } else if (p.has("spheres")) {
+      p.fail("spheres", "only with contact_model = \"multisphere\"");
+    }
+    if (!c.types.empty() && c.types.front().clump.active() != t.clump.active()) {
+      p.fail("contact_model",
+             fmt::format("'{}' here but '{}' for particle type '{}': contacts between the two "
+                         "models are not modelled; give every type the same contact_model",
+                         model, c.types.front().clump.active() ? "multisphere" : "superellipsoid",
+                         c.types.front().name));
+    }
     c.types.push_back(t);
 
     const std::int64_t count = p.integer("count", 0);

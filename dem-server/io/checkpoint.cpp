@@ -42,7 +42,7 @@ class Out {
   void vec(const std::vector<T>& v) {
     static_assert(kRawStorable<T>);
     pod<std::uint64_t>(v.size());
-    buf_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+    if (!v.empty()) buf_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
   }
   void str(const std::string& s) {
     pod<std::uint64_t>(s.size());
@@ -69,7 +69,7 @@ class In {
     pod(n);
     if (n > (buf_.size() - pos_) / sizeof(T)) fail("an array is longer than the file");
     v.resize(n);
-    std::memcpy(static_cast<void*>(v.data()), buf_.data() + pos_, n * sizeof(T));
+    if (n > 0) std::memcpy(static_cast<void*>(v.data()), buf_.data() + pos_, n * sizeof(T));
     pos_ += n * sizeof(T);
   }
   void str(std::string& s) {
@@ -79,6 +79,7 @@ class In {
     s.assign(buf_.data() + pos_, n);
     pos_ += n;
   }
+  bool at_end() const { return pos_ == buf_.size(); }
   [[noreturn]] void fail(const std::string& what) const {
     throw CheckpointError(fmt::format("checkpoint {}: {} (the file is truncated or not a bedsim "
                                       "DEM checkpoint)", path_, what));
@@ -123,6 +124,21 @@ void fields(Stream& s, State& st) {
   s.vec(st.pair_touching);
   s.vec(st.frozen_pair_conductance);
   s.vec(st.frozen_wall_conductance);
+  // Multi-sphere springs, a trailing section (checkpoints written before it end here and
+  // mean: none), led by the size of a spring record so that another layout is refused.
+  if constexpr (std::is_same_v<Stream, In>) {
+    if (s.at_end()) return;
+  }
+  std::uint32_t record = sizeof(Engine::SubSpring);
+  s.pod(record);
+  if (record != sizeof(Engine::SubSpring)) {
+    throw CheckpointError("checkpoint: its multi-sphere spring records are of " +
+                          std::to_string(record) + " bytes, this build's of " +
+                          std::to_string(sizeof(Engine::SubSpring)) + "; rerun the case from its start");
+  }
+  s.vec(st.sub_offset);
+  s.vec(st.sub_spring);
+  s.vec(st.wall_sub_xi);
 }
 
 // The sizes of the raw records (pair and wall contact states) a checkpoint stores byte for

@@ -462,6 +462,10 @@ std::vector<LimitReport> dem_limits(const DemCase& c) {
       lightest = t.name;
     }
   }
+  // Multi-sphere clumps side by side (or lying on a wall) touch through up to one spring per
+  // sphere, in parallel: N k_n, and sqrt(N) times the damping ratio.
+  int springs = 1;
+  for (const ParticleType& t : c.types) springs = std::max(springs, t.clump.count);
   const double dt = c.settings.dt;
   struct Pairing {
     const char* name;
@@ -472,15 +476,17 @@ std::vector<LimitReport> dem_limits(const DemCase& c) {
                               {"particle-wall", &c.settings.particle_wall, m_min}};
   for (const Pairing& p : pairings) {
     if (std::string(p.name) == "particle-wall" && c.walls.empty()) continue;
-    const double k = p.law->k_n;
+    const double k = springs * p.law->k_n;
     const double omega0 = std::sqrt(k / p.m_eff);
-    const double zeta = p.law->zeta;
+    const double zeta = std::min(0.999, std::sqrt(static_cast<double>(springs)) * p.law->zeta);
+    const std::string clumps =
+        springs > 1 ? fmt::format(", {} sphere springs in parallel", springs) : std::string();
     // Undamped stability limit of velocity Verlet for a linear spring: dt < 2 / omega0.
     const double critical = 2.0 / omega0;
     const double contact_time = M_PI / (omega0 * std::sqrt(std::max(1e-12, 1.0 - zeta * zeta)));
     LimitReport stab;
-    stab.name = fmt::format("dem.dt against the critical step ({}, lightest particle '{}')",
-                            p.name, lightest);
+    stab.name = fmt::format("dem.dt against the critical step ({}, lightest particle '{}'{})",
+                            p.name, lightest, clumps);
     stab.key = "dem.dt";
     stab.value = dt;
     stab.limit = critical;
@@ -492,7 +498,7 @@ std::vector<LimitReport> dem_limits(const DemCase& c) {
                               critical, contact_time / 20.0);
     out.push_back(stab);
     LimitReport steps;
-    steps.name = fmt::format("steps per {} contact", p.name);
+    steps.name = fmt::format("steps per {} contact{}", p.name, clumps);
     steps.key = "dem.dt";
     steps.value = contact_time / dt;
     steps.limit = 10.0;

@@ -45,6 +45,43 @@ std::vector<double> orientation_histogram(const Engine& engine, const Vec3& dire
   return h;
 }
 
+namespace {
+std::vector<double> sorted_heights(const Engine& engine) {
+  const ParticleArrays& p = engine.particles();
+  std::vector<double> z(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) z[i] = p.x[i].z();
+  std::sort(z.begin(), z.end());
+  return z;
+}
+}  // namespace
+
+double bed_height(const Engine& engine) {
+  if (engine.size() == 0) return 0.0;
+  const std::vector<double> z = sorted_heights(engine);
+  return z[(95 * (z.size() - 1)) / 100] - engine.settings().domain_lo.z();
+}
+
+double packing_fraction(const Engine& engine) {
+  const ParticleArrays& p = engine.particles();
+  if (p.size() < 10) return 0.0;
+  const std::vector<double> z = sorted_heights(engine);
+  const double z_lo = z[p.size() / 5], z_hi = z[(4 * p.size()) / 5];
+  if (!(z_hi > z_lo)) return 0.0;
+  double area = 0.0;
+  for (const Wall& w : engine.walls()) {
+    if (w.kind == Wall::Kind::CylinderInside) area = M_PI * w.radius * w.radius;
+  }
+  if (area == 0.0) {
+    const Vec3 span = engine.settings().domain_hi - engine.settings().domain_lo;
+    area = span.x() * span.y();
+  }
+  double solid = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.x[i].z() >= z_lo && p.x[i].z() < z_hi) solid += engine.types()[p.type[i]].shape.volume();
+  }
+  return solid / (area * (z_hi - z_lo));
+}
+
 std::array<double, 3> orientation_fractions(const Engine& engine, const Vec3& direction) {
   const std::vector<double> h = orientation_histogram(engine, direction, 3);
   return {h[0], h[1], h[2]};
@@ -217,6 +254,9 @@ std::map<std::string, double> series_values(const Engine& engine, const Vec3& vi
   const EngineCounters& c = engine.counters();
   v["contacts"] = static_cast<double>(c.contacts);
   v["wall_contacts"] = static_cast<double>(c.wall_contacts);
+  v["coordination_number"] = p.size() > 0 ? 2.0 * static_cast<double>(c.contacts) / static_cast<double>(p.size()) : 0.0;
+  v["packing_fraction"] = packing_fraction(engine);
+  v["bed_height"] = bed_height(engine);
   v["narrow_fallbacks"] = static_cast<double>(c.narrow.fallback);
   v["narrow_failures"] = static_cast<double>(c.narrow.failures);
   return v;

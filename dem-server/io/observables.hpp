@@ -17,6 +17,15 @@ struct TemperatureStats {
 };
 TemperatureStats temperature_stats(const Engine& engine);
 
+/// Solid volume fraction of the bed's middle: the particles whose centres lie between the 20th
+/// and 80th percentiles of the centres' heights (away from the floor and the free surface),
+/// counted whole by their centres, over the section (the cylinder wall's, else the DEM
+/// domain's x-y box) times that height. 0 for fewer than 10 particles.
+double packing_fraction(const Engine& engine);
+/// Height of the bed, m: the 95th percentile of the particle centres' heights above the DEM
+/// domain's floor (dem.domain_lo z); its growth over the settled value is the bed expansion.
+double bed_height(const Engine& engine);
+
 /// Fractions of particles whose axis (body z) makes an angle with `direction` (folded to
 /// 0-90 degrees) in [0, 30), [30, 60), [60, 90]; they sum to 1 (0 for no particles).
 std::array<double, 3> orientation_fractions(const Engine& engine, const Vec3& direction);

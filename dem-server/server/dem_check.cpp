@@ -34,6 +34,13 @@ int check_command(const std::string& case_file, bool json, bool force) {
     models = fmt::format("contact radius: {}; particle types: {}; walls: {}",
                          radius[static_cast<int>(c.settings.heat.contact_radius)], c.types.size(),
                          c.walls.size());
+    for (const ParticleType& t : c.types) {
+      if (!t.clump.active()) continue;
+      models += fmt::format("; contact geometry of '{}': multi-sphere, {} sphere{} of radius {:.4g} "
+                            "mm on the axis (mass, drag and heat of the shape; docs/dem.md)",
+                            t.name, t.clump.count, t.clump.count == 1 ? "" : "s",
+                            1e3 * t.clump.radius);
+    }
     const HeatSettings& h = c.settings.heat;
     models += h.intra_particle == IntraParticle::Lumped
                   ? std::string("; inside particles: lumped (MODEL.md 3; a run warns where the "

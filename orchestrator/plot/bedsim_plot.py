@@ -21,6 +21,11 @@ the deviation measure of MODEL.md 7.1, eps = (T_surface_mean - T_exp) / (T_exp(l
 T_exp(0)) * 100 %, at the experiment's times inside the run (the simulated series interpolated
 linearly there; the denominator is the experiment's whole rise); deviation.png, deviation.csv and
 deviation.json (mean and maximum of |eps|).
+--measures COL,COL (series.csv columns) adds speed_accuracy.png and speed_accuracy.csv: each
+measure's relative error at the run's last row against the run's wall time, log axes, the
+Pareto front marked; the reference is --reference-value COL=VALUE (analytic or experimental)
+where given, else the run --reference names (default the costliest: the finest setting). For
+a sweep the chart holds every point.
 Runs with Debian's python3-matplotlib (/usr/bin/python3).
 """
 import argparse
@@ -458,6 +463,96 @@ def comparison(runs, series, out):
     save(fig, out, "comparison.png")
 
 
+def pareto_front(costs, errors):
+    """Indices of the points no other point beats in both cost and error (lower is better),
+    in increasing cost."""
+    order = sorted(range(len(costs)), key=lambda k: (costs[k], errors[k]))
+    front, best = [], math.inf
+    for k in order:
+        if errors[k] < best:
+            front.append(k)
+            best = errors[k]
+    return front
+
+
+def speed_accuracy(runs, labels, measures, reference, ref_values, out):
+    """Error against cost (speed_accuracy.png, speed_accuracy.csv): per measure (a series.csv
+    column, at the run's last row) the relative error |m - m_ref| / |m_ref| against the run's
+    wall time, log axes, the Pareto front marked. m_ref: --reference-value COL=VALUE (an
+    analytic or experimental value) where given, else the reference run's value (--reference
+    LABEL; default the costliest run, the finest setting)."""
+    rows = []
+    for run, label in zip(runs, labels):
+        s = read_series(run)
+        wall = wall_seconds(run)
+        if wall is None:
+            print(f"bedsim plot: {label}: no wall time in run.json: left out of the speed-accuracy chart")
+            continue
+        missing = [m for m in measures if m not in s]
+        if missing:
+            fail(f"{run}/series.csv has no column {', '.join(missing)} (--measures names series.csv columns)")
+        rows.append({"label": label, "wall": wall, "values": {m: s[m][-1] for m in measures}})
+    if not rows:
+        fail("no run has a wall time yet: nothing to chart against cost")
+    labels_present = [r["label"] for r in rows]
+    if reference is not None and reference not in labels_present:
+        fail(f"--reference {reference}: no such run here (runs: {', '.join(labels_present)})")
+    ref_row = (next(r for r in rows if r["label"] == reference) if reference is not None
+               else max(rows, key=lambda r: r["wall"]))
+    refs, ref_names = {}, {}
+    for m in measures:
+        if m in ref_values:
+            refs[m], ref_names[m] = ref_values[m], f"{m} = {ref_values[m]:g} (given)"
+        else:
+            refs[m], ref_names[m] = ref_row["values"][m], f"{ref_row['label']} ({m} = {ref_row['values'][m]:.6g})"
+    for r in rows:
+        r["errors"] = {}
+        for m in measures:
+            ref = refs[m]
+            r["errors"][m] = abs(r["values"][m] - ref) / (abs(ref) if ref != 0 else 1.0)
+    fig, axes = plt.subplots(1, len(measures), figsize=(5.2 * len(measures), 4.4), squeeze=False)
+    fronts = {}
+    for ax, m in zip(axes[0], measures):
+        pts = [r for r in rows if not (r is ref_row and m not in ref_values)]
+        costs = [r["wall"] for r in pts]
+        errs = [r["errors"][m] for r in pts]
+        # A zero error has no place on a log axis: it is drawn at the axis floor, open marker.
+        positive = [e for e in errs if e > 0]
+        floor = min(positive) / 10 if positive else 1e-6
+        front = pareto_front(costs, errs) if pts else []
+        fronts[m] = {pts[k]["label"] for k in front}
+        for k, r in enumerate(pts):
+            on = k in front
+            ax.scatter([costs[k]], [max(errs[k], floor)], s=60 if on else 28,
+                       color="C3" if on else "C0", marker="o" if errs[k] > 0 else "v", zorder=3)
+            ax.annotate(r["label"], (costs[k], max(errs[k], floor)), fontsize=7,
+                        xytext=(4, 3), textcoords="offset points")
+        if any(e == 0 for e in errs):
+            ax.text(0.02, 0.02, "\u25bc: equal to the reference (drawn at the floor)",
+                    transform=ax.transAxes, fontsize=7, color="0.3")
+        if front:
+            ax.step([costs[k] for k in front], [max(errs[k], floor) for k in front], where="post",
+                    color="C3", lw=1.2, label="Pareto front")
+            ax.legend(fontsize=7)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("wall time (s)")
+        ax.set_ylabel(f"relative error of {m}")
+        ax.set_title(f"{m}\nreference: {ref_names[m]}", fontsize=8)
+        ax.grid(alpha=0.3, which="both")
+    save(fig, out, "speed_accuracy.png")
+    path = os.path.join(out, "speed_accuracy.csv")
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["run", "wall_seconds"] + measures + [f"error_{m}" for m in measures] +
+                   [f"pareto_{m}" for m in measures])
+        for r in sorted(rows, key=lambda r: r["wall"]):
+            w.writerow([r["label"], f"{r['wall']:.6g}"] + [f"{r['values'][m]:.10g}" for m in measures] +
+                       [f"{r['errors'][m]:.6g}" for m in measures] +
+                       [int(r["label"] in fronts[m]) for m in measures])
+    print(f"bedsim plot: wrote {path}")
+
+
 def series_charts(series, out):
     many = len(series) > 1
     fig, ax = plt.subplots(figsize=(7, 4.5))
@@ -540,11 +635,12 @@ def plot_runs(runs, labels, out, times, experiment, images):
         deviation(runs[0], series[0][1], experiment, out)
 
 
-def plot_sweep(sweep_dir, out, times):
+def plot_sweep(sweep_dir, out, times, accuracy=None):
     with open(os.path.join(sweep_dir, "sweep.json")) as f:
         sweep = json.load(f)
     out = out or os.path.join(sweep_dir, "plots")
     wrote = 0
+    every_run, every_label = [], []
     for group in sweep["groups"]:
         runs, labels, missing = [], [], []
         for point in group["points"]:
@@ -552,6 +648,9 @@ def plot_sweep(sweep_dir, out, times):
             if os.path.exists(os.path.join(run, "series.csv")):
                 runs.append(run)
                 labels.append(point["label"])
+                if run not in every_run:
+                    every_run.append(run)
+                    every_label.append(point["dir"])
             else:
                 missing.append(point["dir"])
         if missing:
@@ -562,6 +661,9 @@ def plot_sweep(sweep_dir, out, times):
             wrote += 1
     if not wrote:
         fail(f"{sweep_dir}: none of the sweep's points has results yet")
+    if accuracy:
+        os.makedirs(out, exist_ok=True)
+        speed_accuracy(every_run, every_label, *accuracy, out)
 
 
 def main():
@@ -572,7 +674,30 @@ def main():
     ap.add_argument("--experiment", help="CSV of time (s) and temperature (K) to compare the "
                                          "surface mean temperature with")
     ap.add_argument("--no-images", action="store_true", help="skip the bed images")
+    ap.add_argument("--measures", help="series.csv columns for the speed-accuracy chart (A,B,...)")
+    ap.add_argument("--reference", help="the run (directory name; a sweep: point directory) whose "
+                                        "values are the reference (default: the costliest run)")
+    ap.add_argument("--reference-value", action="append", default=[],
+                    help="COL=VALUE: an analytic or experimental reference for a measure")
     a = ap.parse_args()
+    accuracy = None
+    if a.reference or a.reference_value:
+        if not a.measures:
+            fail("--reference and --reference-value go with --measures COL,COL,...")
+    if a.measures:
+        measures = [m.strip() for m in a.measures.split(",") if m.strip()]
+        ref_values = {}
+        for item in a.reference_value:
+            key, sep, value = item.partition("=")
+            try:
+                ref_values[key.strip()] = float(value)
+            except ValueError:
+                sep = ""
+            if not sep:
+                fail(f"--reference-value {item}: expected COL=VALUE, e.g. fluid_dp_inlet_outlet=1234.5")
+            if key.strip() not in measures:
+                fail(f"--reference-value {item}: {key.strip()} is not one of --measures {a.measures}")
+        accuracy = (measures, a.reference, ref_values)
     times = None
     if a.times:
         try:
@@ -585,10 +710,16 @@ def main():
     if len(a.runs) == 1 and os.path.exists(os.path.join(a.runs[0], "sweep.json")):
         if a.experiment:
             fail("--experiment compares one run with the experiment: give a point's directory")
-        plot_sweep(a.runs[0], a.out, times)
+        plot_sweep(a.runs[0], a.out, times, accuracy)
         return 0
     out = a.out or os.path.join(a.runs[0], "plots")
-    plot_runs(a.runs, [label_of(r) for r in a.runs], out, times, a.experiment, not a.no_images)
+    labels = [label_of(r) for r in a.runs]
+    # Runs of two sweeps share names (base, ...): those are labelled sweep/point.
+    labels = [os.path.join(label_of(os.path.dirname(os.path.normpath(r))), l)
+              if labels.count(l) > 1 else l for r, l in zip(a.runs, labels)]
+    plot_runs(a.runs, labels, out, times, a.experiment, not a.no_images)
+    if accuracy:
+        speed_accuracy(a.runs, labels, *accuracy, out)
     return 0
 
 

@@ -121,5 +121,38 @@ TEST(SurfaceView, AParticleOnTopHidesWhatIsUnderIt) {
   EXPECT_EQ(v.visible_particles, 2u);
 }
 
+// Scenario: a simple cubic lattice of 1 mm spheres (spacing 2 mm, 10 x 10 in a 20 x 20 mm
+// domain, 12 layers), then the same spheres inside a cylinder wall of radius 10 mm.
+// Expectation: the packing fraction of the lattice is pi/6 (the solid of the layers
+// between the percentile heights over the section times their span) to 1e-12, and with the
+// cylinder wall the section is the wall's circle; the bed height is the 95th percentile's layer.
+TEST(PackingFraction, SimpleCubicLatticeIsPiOverSix) {
+  ParticleType sphere{Shape(ShapeParams{1e-3, 1e-3, 1e-3, 2.0, 2.0})};
+  sphere.name = "sphere";
+  const DemSettings s = settings(1e-5, Vec3::Zero(), law(7000, 2000, 0.9, 0.3), law(7000, 2000, 0.9, 0.3),
+                                 Vec3(0, 0, 0), Vec3(0.02, 0.02, 0.03));
+  Engine e({steel()}, {sphere}, {}, s);
+  for (int k = 0; k < 12; ++k) {
+    for (int j = 0; j < 10; ++j) {
+      for (int i = 0; i < 10; ++i) {
+        e.add_particle(0, Vec3(1e-3 + 2e-3 * i, 1e-3 + 2e-3 * j, 1e-3 + 2e-3 * k), Quat::Identity(),
+                       Vec3::Zero(), Vec3::Zero(), 300.0);
+      }
+    }
+  }
+  EXPECT_NEAR(packing_fraction(e), M_PI / 6.0, 1e-12);
+  // 1200 centres on 12 layers: the 95th percentile (index 1139) is on layer 11, z = 23 mm.
+  EXPECT_NEAR(bed_height(e), 23e-3, 1e-15);
+  Wall w;
+  w.kind = Wall::Kind::CylinderInside;
+  w.point = Vec3(0.01, 0.01, 0.0);
+  w.radius = 0.01;
+  Engine c({steel()}, {sphere}, {w}, s);
+  for (std::size_t i = 0; i < e.size(); ++i) {
+    c.add_particle(0, e.particles().x[i], Quat::Identity(), Vec3::Zero(), Vec3::Zero(), 300.0);
+  }
+  EXPECT_NEAR(packing_fraction(c), M_PI / 6.0 * (0.02 * 0.02) / (M_PI * 0.01 * 0.01), 1e-12);
+}
+
 }  // namespace
 }  // namespace bedsim::dem::test
