@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <set>
 
@@ -41,6 +42,9 @@ const std::vector<KeySpec>& orchestrator_keys() {
       {"fluid.openfoam.pressure", "number", "Pa", "101325", "Thermodynamic pressure p0 (low Mach)"},
       {"fluid.openfoam.lattice_spacing", "number", "m", "the backend's default",
        "Voxel size of the cell-lookup lattice"},
+      {"fluid.openfoam.cells", "vector3", "-", "the template's",
+       "Cells along x, y, z of a one-block template mesh (blockMeshDict's hex block rewritten; "
+       "the cell size knob of docs/speed-accuracy.md)"},
       {"fluid.openfoam.flow_interval", "integer", "-", "1",
        "While the bed is frozen and its voidage equals the step before's, solve the flow "
        "(momentum, pressure) only every this many coupling steps, the energy equation every step "
@@ -131,6 +135,16 @@ RunSettings read_run_settings(const LoadedCase& c) {
     s.initial_temperature = of.positive("initial_temperature", of.number("initial_temperature", s.inlet_temperature));
     s.pressure0 = of.positive("pressure", of.number("pressure", 101325.0));
     s.lattice_spacing = of.non_negative("lattice_spacing", of.number("lattice_spacing", 0.0));
+    if (of.has("cells")) {
+      const std::array<double, 3> n = of.vector3("cells");
+      for (int d = 0; d < 3; ++d) {
+        if (!(n[d] >= 1.0 && n[d] <= 10000.0 && n[d] == std::floor(n[d]))) {
+          of.fail("cells", fmt::format("expected three whole numbers of cells from 1 to 10000, found "
+                                       "{} along {}", n[d], "xyz"[d]));
+        }
+        s.openfoam_cells[static_cast<std::size_t>(d)] = static_cast<int>(n[d]);
+      }
+    }
     const std::int64_t flow = of.integer("flow_interval", 1);
     if (flow < 1 || flow > 100000) of.fail("flow_interval", "expected 1 to 100000 coupling steps");
     s.flow_interval = static_cast<int>(flow);
@@ -144,6 +158,7 @@ RunSettings read_run_settings(const LoadedCase& c) {
     of.number("initial_temperature", 0.0);
     of.number("pressure", 0.0);
     of.number("lattice_spacing", 0.0);
+    if (of.has("cells")) of.vector3("cells");
     of.integer("flow_interval", 1);
   }
   // The gas sees the DEM's gravity; bedsim-dem validates dem.gravity, bedsim only reads it.

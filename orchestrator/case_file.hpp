@@ -37,6 +37,7 @@ struct RunSettings {
   double initial_temperature = 293.15;  // K
   double pressure0 = 101325.0;       // Pa
   double lattice_spacing = 0.0;      // m (0: the backend's default)
+  std::array<int, 3> openfoam_cells{0, 0, 0};  // cells of a one-block mesh (0: the template's)
   int flow_interval = 1;             // bedsimFoam: flow solved every N steps while the voidage holds
   std::array<double, 3> gravity{0.0, 0.0, -9.81};  // m/s^2, from dem.gravity (bedsim-dem checks it)
 };

@@ -5,9 +5,11 @@
 
 #include <fmt/format.h>
 
+#include <cctype>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 namespace bedsim::orch {
@@ -37,6 +39,47 @@ void run_utility(const std::vector<std::string>& argv, const fs::path& case_dir,
     throw std::runtime_error(fmt::format("{} failed in {} (status {}); log {}:\n{}", argv[0],
                                          case_dir.string(), WEXITSTATUS(st), log.string(), text));
   }
+}
+
+// fluid.openfoam.cells: the cell counts of the one hex block of a template's blockMeshDict,
+// "hex (v0 ... v7) (nx ny nz)". (Scanned by hand: std::regex trips GCC 12's warnings.)
+void set_block_cells(const fs::path& dict, const std::array<int, 3>& cells) {
+  std::ifstream in(dict);
+  if (!in) throw std::runtime_error(fmt::format("fluid.openfoam.cells: cannot read {}", dict.string()));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string text = ss.str();
+  const auto skip = [&](std::size_t at) {
+    while (at < text.size() && std::isspace(static_cast<unsigned char>(text[at]))) ++at;
+    return at;
+  };
+  std::size_t blocks = 0, counts_begin = 0, counts_end = 0;
+  for (std::size_t at = text.find("hex"); at != std::string::npos; at = text.find("hex", at + 3)) {
+    const bool word = (at == 0 || !std::isalnum(static_cast<unsigned char>(text[at - 1]))) &&
+                      at + 3 < text.size() && !std::isalnum(static_cast<unsigned char>(text[at + 3]));
+    std::size_t p = skip(at + 3);
+    if (!word || p >= text.size() || text[p] != '(') continue;
+    const std::size_t vertices_end = text.find(')', p);
+    if (vertices_end == std::string::npos) break;
+    p = skip(vertices_end + 1);
+    if (p >= text.size() || text[p] != '(') continue;
+    const std::size_t close = text.find(')', p);
+    if (close == std::string::npos) break;
+    ++blocks;
+    counts_begin = p;
+    counts_end = close + 1;
+  }
+  if (blocks != 1) {
+    throw std::runtime_error(fmt::format(
+        "fluid.openfoam.cells: {} has {} hex blocks; the key rewrites a one-block mesh only (give "
+        "the template's blockMeshDict the cell counts instead)",
+        dict.string(), blocks));
+  }
+  text.replace(counts_begin, counts_end - counts_begin,
+               fmt::format("({} {} {})", cells[0], cells[1], cells[2]));
+  std::ofstream o(dict, std::ios::trunc);
+  o << text;
+  if (!o) throw std::runtime_error(fmt::format("fluid.openfoam.cells: cannot write {}", dict.string()));
 }
 
 }  // namespace
@@ -93,6 +136,7 @@ FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
       props << fmt::format("stepTimeout         {:.17g};  // run.step_timeout\n", s.step_timeout);
       if (s.lattice_spacing > 0.0) props << fmt::format("latticeSpacing      {:.17g};\n", s.lattice_spacing);
       props.close();
+      if (s.openfoam_cells[0] > 0) set_block_cells(foam / "system" / "blockMeshDict", s.openfoam_cells);
       run_utility({"blockMesh"}, foam, run / "logs" / "blockMesh.log");
       if (s.openfoam_processes > 1) {
         run_utility({"decomposePar", "-force"}, foam, run / "logs" / "decomposePar.log");

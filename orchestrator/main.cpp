@@ -23,6 +23,33 @@
 
 #include <unistd.h>
 
+namespace {
+
+/// The speed-accuracy chart's options (bedsim sweep and bedsim plot), passed on to
+/// bedsim_plot.py as given.
+struct AccuracyOptions {
+  std::string measures, reference;
+  std::vector<std::string> values;
+
+  void add_to(CLI::App* app, const char* reference_help) {
+    app->add_option("--measures", measures,
+                    "series.csv columns to chart as error against wall time, with the Pareto "
+                    "front (speed_accuracy.png/.csv): A,B,...");
+    app->add_option("--reference", reference, reference_help);
+    app->add_option("--reference-value", values,
+                    "COL=VALUE: an analytic or experimental reference for a measure");
+  }
+  std::vector<std::string> args() const {
+    std::vector<std::string> a;
+    if (!measures.empty()) a.insert(a.end(), {"--measures", measures});
+    if (!reference.empty()) a.insert(a.end(), {"--reference", reference});
+    for (const std::string& v : values) a.insert(a.end(), {"--reference-value", v});
+    return a;
+  }
+};
+
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{"bedsim: CFD-DEM heat transfer in beds of super-ellipsoid particles"};
   app.require_subcommand(1);
@@ -102,15 +129,9 @@ int main(int argc, char** argv) {
   sweep_cmd->add_flag("--force", sweep.force, "Replace a different sweep (or anything else) in --out");
   bool sweep_no_plot = false;
   sweep_cmd->add_flag("--no-plot", sweep_no_plot, "Do not plot at the end");
-  std::string sweep_measures, sweep_reference;
-  std::vector<std::string> sweep_reference_values;
-  sweep_cmd->add_option("--measures", sweep_measures,
-                        "series.csv columns to chart against the points' wall time (error against "
-                        "cost, Pareto front): A,B,...");
-  sweep_cmd->add_option("--reference", sweep_reference,
-                        "The point (directory name) whose values are the reference (default the costliest)");
-  sweep_cmd->add_option("--reference-value", sweep_reference_values,
-                        "COL=VALUE: an analytic or experimental reference for a measure");
+  AccuracyOptions sweep_accuracy;
+  sweep_accuracy.add_to(sweep_cmd, "The point (directory name) whose values are the reference "
+                                   "(default the costliest)");
 
   std::vector<std::string> plot_dirs;
   std::string plot_out;
@@ -127,16 +148,9 @@ int main(int argc, char** argv) {
                        "temperature from it (MODEL.md 7.1)")
       ->check(CLI::ExistingFile);
   plot_cmd->add_flag("--no-images", plot_no_images, "Skip the bed images");
-  std::string plot_measures, plot_reference;
-  std::vector<std::string> plot_reference_values;
-  plot_cmd->add_option("--measures", plot_measures,
-                       "series.csv columns to chart as error against wall time, with the Pareto "
-                       "front (speed_accuracy.png/.csv): A,B,...");
-  plot_cmd->add_option("--reference", plot_reference,
-                       "The run (directory name; a sweep: point directory) whose values are the "
-                       "reference (default the costliest run)");
-  plot_cmd->add_option("--reference-value", plot_reference_values,
-                       "COL=VALUE: an analytic or experimental reference for a measure");
+  AccuracyOptions plot_accuracy;
+  plot_accuracy.add_to(plot_cmd, "The run (directory name; a sweep: point directory) whose values "
+                                 "are the reference (default the costliest run)");
 
   bool markdown = false;
   std::string curve_dir;
@@ -160,11 +174,7 @@ int main(int argc, char** argv) {
   if (*replay_cmd) return bedsim::orch::replay_command(replay);
   if (*sweep_cmd) {
     sweep.plot = !sweep_no_plot;
-    if (!sweep_measures.empty()) sweep.plot_args = {"--measures", sweep_measures};
-    if (!sweep_reference.empty()) sweep.plot_args.insert(sweep.plot_args.end(), {"--reference", sweep_reference});
-    for (const std::string& v : sweep_reference_values) {
-      sweep.plot_args.insert(sweep.plot_args.end(), {"--reference-value", v});
-    }
+    sweep.plot_args = sweep_accuracy.args();
     return bedsim::orch::sweep_command(sweep);
   }
   if (*plot_cmd) {
@@ -176,11 +186,8 @@ int main(int argc, char** argv) {
       if (!value->empty()) command.insert(command.end(), {flag, *value});
     }
     if (plot_no_images) command.push_back("--no-images");
-    if (!plot_measures.empty()) command.insert(command.end(), {"--measures", plot_measures});
-    if (!plot_reference.empty()) command.insert(command.end(), {"--reference", plot_reference});
-    for (const std::string& v : plot_reference_values) {
-      command.insert(command.end(), {"--reference-value", v});
-    }
+    const std::vector<std::string> accuracy = plot_accuracy.args();
+    command.insert(command.end(), accuracy.begin(), accuracy.end());
     std::vector<char*> args;
     for (std::string& a : command) args.push_back(a.data());
     args.push_back(nullptr);

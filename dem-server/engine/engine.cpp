@@ -554,6 +554,29 @@ void Engine::particle_pass() {
   counters_.wall_contacts = wall_contacts;
 }
 
+namespace {
+// A sphere of radius r centred at `centre` against a wall: the contact (normal into the wall)
+// when they overlap.
+bool sphere_wall_contact(const Wall& wall, const Vec3& centre, double r, ContactPoint& cp) {
+  if (wall.kind == Wall::Kind::Plane) {
+    const double dist = (centre - wall.point).dot(wall.direction);
+    if (!(dist < r)) return false;
+    cp.normal = -wall.direction;
+    cp.overlap = r - dist;
+    cp.point = centre - (r - 0.5 * cp.overlap) * wall.direction;
+    return true;
+  }
+  const Vec3 rel = centre - wall.point;
+  const Vec3 radial = rel - rel.dot(wall.direction) * wall.direction;
+  const double r_axis = radial.norm();
+  if (!(r_axis + r > wall.radius && r_axis > 0.0)) return false;
+  cp.normal = radial / r_axis;
+  cp.overlap = r_axis + r - wall.radius;
+  cp.point = centre + (r - 0.5 * cp.overlap) * cp.normal;
+  return true;
+}
+}  // namespace
+
 void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double& q_wall) {
   const Wall& wall = walls_[w];
   WallState& ws = wall_state_[i * walls_.size() + w];
@@ -584,13 +607,7 @@ void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double
     const double dist = (x - wall.point).dot(wall.direction);
     if (dist < t.bounding_radius) {
       if (t.sphere) {
-        const double r = t.shape.params().a;
-        if (dist < r) {
-          cp.normal = -wall.direction;
-          cp.overlap = r - dist;
-          cp.point = x - (r - 0.5 * cp.overlap) * wall.direction;
-          touching = true;
-        }
+        touching = sphere_wall_contact(wall, x, t.shape.params().a, cp);
       } else {
         touching = plane_contact(t.shape, Pose{x, p_.R[i]}, wall.point, wall.direction, cp) ==
                    ContactStatus::Touching;
@@ -602,13 +619,7 @@ void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double
     const double r_axis = radial.norm();
     if (r_axis + t.bounding_radius > wall.radius) {
       if (t.sphere) {
-        const double r = t.shape.params().a;
-        if (r_axis + r > wall.radius && r_axis > 0.0) {
-          cp.normal = radial / r_axis;
-          cp.overlap = r_axis + r - wall.radius;
-          cp.point = x + (r - 0.5 * cp.overlap) * cp.normal;
-          touching = true;
-        }
+        touching = sphere_wall_contact(wall, x, t.shape.params().a, cp);
       } else {
         touching = cylinder_inside_contact(t.shape, Pose{x, p_.R[i]}, wall.point, wall.direction,
                                            wall.radius, cp) == ContactStatus::Touching;
@@ -653,29 +664,8 @@ bool Engine::clump_wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, 
   }
   bool any = false;
   for (int k = 0; k < c.count; ++k) {
-    const Vec3 centre = x + c.z(k) * axis;
     ContactPoint cp;
-    bool touching = false;
-    if (wall.kind == Wall::Kind::Plane) {
-      const double dist = (centre - wall.point).dot(wall.direction);
-      if (dist < r) {
-        cp.normal = -wall.direction;
-        cp.overlap = r - dist;
-        cp.point = centre - (r - 0.5 * cp.overlap) * wall.direction;
-        touching = true;
-      }
-    } else {
-      const Vec3 rel = centre - wall.point;
-      const Vec3 radial = rel - rel.dot(wall.direction) * wall.direction;
-      const double r_axis = radial.norm();
-      if (r_axis + r > wall.radius && r_axis > 0.0) {
-        cp.normal = radial / r_axis;
-        cp.overlap = r_axis + r - wall.radius;
-        cp.point = centre + (r - 0.5 * cp.overlap) * cp.normal;
-        touching = true;
-      }
-    }
-    if (!touching) {
+    if (!sphere_wall_contact(wall, x + c.z(k) * axis, r, cp)) {
       xi[k].setZero();
       continue;
     }

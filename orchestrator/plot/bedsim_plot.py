@@ -510,9 +510,13 @@ def speed_accuracy(runs, labels, measures, reference, ref_values, out):
         for m in measures:
             ref = refs[m]
             r["errors"][m] = abs(r["values"][m] - ref) / (abs(ref) if ref != 0 else 1.0)
-    fig, axes = plt.subplots(1, len(measures), figsize=(5.2 * len(measures), 4.4), squeeze=False)
+    ncols = min(2, len(measures))
+    nrows = (len(measures) + ncols - 1) // ncols
+    fig, axes = plt.subplots(nrows, ncols, figsize=(6.0 * ncols, 4.6 * nrows), squeeze=False)
+    for ax in axes.flat[len(measures):]:
+        ax.set_visible(False)
     fronts = {}
-    for ax, m in zip(axes[0], measures):
+    for ax, m in zip(axes.flat, measures):
         pts = [r for r in rows if not (r is ref_row and m not in ref_values)]
         costs = [r["wall"] for r in pts]
         errs = [r["errors"][m] for r in pts]

@@ -106,5 +106,31 @@ TEST(BedsimRunOpenFoam, MeshThatDoesNotCoverTheDemDomainIsRefused) {
   EXPECT_NE(r.output.find("pins"), std::string::npos) << r.output;
 }
 
+// Scenario: fluid.openfoam.cells, the cell-size knob: the demo's one-block box mesh (4 x 4 x 12
+// cells in its template) run with cells = [2, 3, 7]; the fluidized bed's five-block O-grid with
+// any cells. Expectations: the run's mesh has 2 x 3 x 7 = 42 cells (the DEM accepts a mesh of
+// 42 cells; blockMesh's own dictionary in the run says so); the O-grid is refused naming the
+// key and the number of blocks.
+TEST(BedsimRunOpenFoam, CellsKeyRewritesAOneBlockMeshAndRefusesOthers) {
+  if (!have_openfoam()) GTEST_SKIP() << "bedsimFoam not built";
+  TempDir tmp;
+  const ProcessResult r = run_process({bin("bedsim"), "run", source("cases/demo/demo.toml"), "--out",
+                                       tmp.str("run"), "--fluid", "openfoam", "--set",
+                                       "fluid.openfoam.cells=[2, 3, 7]", "--set", "run.end_time=0.002"},
+                                      300);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("mesh of 42 cells"), std::string::npos) << r.output;
+  const std::string dict = read_file(tmp.path() / "run" / "fluid" / "openfoam" / "system" / "blockMeshDict");
+  EXPECT_NE(dict.find("(2 3 7)"), std::string::npos) << dict;
+
+  const ProcessResult bad = run_process({bin("bedsim"), "run", source("cases/fluidized-bed/fluidized-bed.toml"),
+                                         "--out", tmp.str("bad"), "--set", "fluid.openfoam.cells=[4, 4, 10]",
+                                         "--set", "particles.pellets.count=10"},
+                                        300);
+  EXPECT_NE(bad.exit_code, 0) << bad.output;
+  EXPECT_NE(bad.output.find("fluid.openfoam.cells"), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("5 hex blocks"), std::string::npos) << bad.output;
+}
+
 }  // namespace
 }  // namespace bedsim::test

@@ -65,7 +65,7 @@ double last(const fs::path& run, const std::string& col) {
   return s[col][s.rows - 1];
 }
 
-// Pareto: no other point has both lower (or equal) cost and lower error.
+// Pareto: no other point is at least as good in both cost and error and better in one.
 void expect_pareto_consistent(const std::map<std::string, Row>& rows, const std::string& m,
                               const std::string& excluded) {
   for (const auto& [name, r] : rows) {
@@ -73,7 +73,8 @@ void expect_pareto_consistent(const std::map<std::string, Row>& rows, const std:
     bool dominated = false;
     for (const auto& [other, o] : rows) {
       if (other == name || other == excluded) continue;
-      if (o.wall <= r.wall && o.error.at(m) < r.error.at(m)) dominated = true;
+      const double eo = o.error.at(m), er = r.error.at(m);
+      if (o.wall <= r.wall && eo <= er && (o.wall < r.wall || eo < er)) dominated = true;
     }
     EXPECT_EQ(r.pareto.at(m), dominated ? 0 : 1) << name << " " << m;
   }
