@@ -739,11 +739,13 @@ bool Engine::clump_pair(std::size_t i, std::size_t j, std::size_t p, double dt, 
         overlap_max = std::max(overlap_max, s.overlap);
         scratch.push_back(s);
       });
-  springs.assign(scratch.begin(), scratch.end());
-  if (scratch.empty()) return false;  // within reach of the segments, but no sphere pair overlaps
+  // The new springs become the pair's; the old ones' storage is the next pair's scratch (no
+  // copy, no allocation once the capacities have grown).
+  springs.swap(scratch);
+  if (springs.empty()) return false;  // within reach of the segments, but no sphere pair overlaps
   // One force at the mean contact point plus the couple that makes the moments exact:
   // sum (p_k - x) x f_k = (P - x) x F + C for every x, C = sum (p_k - P) x f_k.
-  const Vec3 P = point_sum / static_cast<double>(scratch.size());
+  const Vec3 P = point_sum / static_cast<double>(springs.size());
   pr.force = force;
   pr.point = P;
   pr.couple = moment_i - (P - xa).cross(force);
