@@ -288,7 +288,8 @@ TEST(BedsimRun, InterruptDuringTheSettlingStopsAtOnce) {
                      "settle.max_speed=0.005", "--set", "settle.hold_time=0.3"},
                     120);
   });
-  const std::string needle = "bedsim run " + source("cases/demo/demo.toml");
+  // The hub by its own run directory (other tests run the same demo at the same time).
+  const std::string needle = "--end-time 0.001 --out " + tmp.str("run");
   std::vector<pid_t> hub;
   for (int i = 0; i < 300 && hub.empty(); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
