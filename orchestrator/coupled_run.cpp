@@ -268,6 +268,34 @@ struct ConductorState {
   }
 };
 
+/// RUN/start.from of a run started --from another run's checkpoint (bedsim run --from): the
+/// name of the copy in RUN/checkpoints, the source's case hash and where it came from.
+struct StartFrom {
+  std::string checkpoint, hash, source;
+  double time = 0.0;  // of the cut: where the run's own span begins
+};
+
+StartFrom read_start_from(const fs::path& run_dir) {
+  StartFrom s;
+  std::ifstream in(run_dir / "start.from");
+  std::string key, value;
+  while (in >> key && std::getline(in >> std::ws, value)) {
+    if (key == "checkpoint") s.checkpoint = value;
+    if (key == "hash") s.hash = value;
+    if (key == "source") s.source = value;
+    if (key == "time") s.time = std::strtod(value.c_str(), nullptr);
+  }
+  return s;
+}
+
+/// The first multiple of `interval` after `t` (by more than the cut's tolerance).
+double next_multiple(double t, double interval, double end_time) {
+  const double tol = 1e-9 * std::max(1.0, end_time);
+  double k = std::ceil((t + tol) / interval);
+  while (k * interval <= t + tol) k += 1.0;
+  return k * interval;
+}
+
 class CoupledRun {
  public:
   CoupledRun(Prepared p, fs::path dir, std::string record, double record_limit_mb, bool resume,
@@ -329,6 +357,9 @@ class CoupledRun {
 
   Prepared p_;
   fs::path dir_;
+  // A run started --from another run's checkpoint, at that checkpoint (RUN/start.from): the
+  // source's case hash, which its peers accept of that checkpoint; empty otherwise.
+  std::string start_hash_;
   std::string record_;
   double record_limit_bytes_ = 0.0;  // 0: no limit
   bool resume_;
@@ -577,10 +608,12 @@ void CoupledRun::start_children() {
   const fs::path ckpt = resume_ ? fs::path(read_text(dir_ / "checkpoints" / "latest")) : fs::path();
   const std::vector<std::string> dem =
       dem_command(p_.settings, bin, dir_.string(), endpoint, p_.hash,
-                  resume_ ? (dir_ / "checkpoints" / ckpt / "dem.state").string() : "", p_.forced);
+                  resume_ ? (dir_ / "checkpoints" / ckpt / "dem.state").string() : "", p_.forced,
+                  start_hash_, state_.time);
   dem_.emplace("bedsim-dem", dem, (dir_ / "logs" / "dem.log").string(), dem_env);
   FluidLaunch launch = prepare_fluid(p_.settings, p_.loaded.directory, dir_, bin, endpoint, p_.hash,
-                                     resume_ ? (dir_ / "checkpoints" / ckpt / "fluid").string() : "");
+                                     resume_ ? (dir_ / "checkpoints" / ckpt / "fluid").string() : "",
+                                     start_hash_);
   launch.env.insert(launch.env.end(), fluid_env.begin(), fluid_env.end());
   if (!launch.argv.empty()) {
     fluid_.emplace(launch.name, launch.argv, (dir_ / "logs" / "fluid.log").string(), launch.env,
@@ -948,10 +981,25 @@ void CoupledRun::read_cut() {
                                     wire::crc32(held_f2p_), state_.f2p_size, state_.f2p_crc, hint));
   }
   wall_before_ = state_.wall_seconds;
+  const StartFrom start = read_start_from(dir_);
+  progress_.set_origin(start.time);
+  if (!start.checkpoint.empty() && start.checkpoint == latest) {
+    // The first sitting of a run --from another run's checkpoint: that run's rows, snapshots
+    // and wall time are not this run's; its outputs fall on this run's own intervals.
+    start_hash_ = start.hash;
+    state_.series_rows = 0;
+    state_.snapshot_index = 0;
+    state_.wall_seconds = wall_before_ = 0.0;
+    state_.next_output = next_multiple(state_.time, p_.settings.output_interval, p_.settings.end_time);
+    state_.next_snapshot = p_.settings.snapshot_interval > 0.0
+                               ? next_multiple(state_.time, p_.settings.snapshot_interval, p_.settings.end_time)
+                               : 0.0;
+  }
 }
 
 int CoupledRun::run_from_cut() {
-  series_ = std::make_unique<SeriesWriter>((dir_ / "series.csv").string(), state_.series_rows, resume_);
+  series_ = std::make_unique<SeriesWriter>((dir_ / "series.csv").string(), state_.series_rows,
+                                           resume_ && start_hash_.empty());
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   std::signal(SIGPIPE, SIG_IGN);
@@ -1082,9 +1130,135 @@ int make_curve_keys(const std::string& dir) {
   return 0;
 }
 
+namespace {
+
+/// The cut that `bedsim run --from` starts from: RUN (its latest checkpoint) or a checkpoint
+/// directory RUN/checkpoints/NAME, with that run's case hash and resolved case.
+struct FromCut {
+  fs::path run, cut;
+  std::string name, hash;
+  ConductorState state;
+  LoadedCase source;
+};
+
+std::string trimmed(std::string s) {
+  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.pop_back();
+  return s;
+}
+
+/// Throws RunFailure(2) naming what is missing.
+FromCut find_from(const std::string& from) {
+  FromCut f;
+  const fs::path given(from);
+  if (fs::exists(given / "checkpoints" / "latest")) {
+    f.run = given;
+    f.name = trimmed(read_text(given / "checkpoints" / "latest"));
+    f.cut = given / "checkpoints" / f.name;
+  } else if (fs::exists(given / "conductor.state")) {
+    fs::path cut = fs::absolute(given).lexically_normal();
+    if (cut.filename().empty()) cut = cut.parent_path();  // a trailing slash
+    f.cut = cut;
+    f.name = cut.filename().string();
+    f.run = cut.parent_path().parent_path();
+  } else {
+    throw RunFailure(2, fmt::format("--from {}: neither a run directory with a checkpoint "
+                                    "(checkpoints/latest) nor a checkpoint directory "
+                                    "(conductor.state)", from));
+  }
+  f.state = ConductorState::from_text(read_text(f.cut / "conductor.state"),
+                                      (f.cut / "conductor.state").string());
+  const std::string json = read_text(f.run / "run.json");
+  const std::string tag = "\"case_hash\": \"";
+  const std::size_t at = json.find(tag);
+  const std::size_t end = at == std::string::npos ? at : json.find('"', at + tag.size());
+  if (end == std::string::npos) {
+    throw RunFailure(2, fmt::format("--from {}: {} has no case_hash", from,
+                                    (f.run / "run.json").string()));
+  }
+  f.hash = json.substr(at + tag.size(), end - at - tag.size());
+  f.source = load_with_overrides((f.run / "case.resolved.toml").string(), {});
+  return f;
+}
+
+std::string node_text(const toml::table& t, const std::string& dotted) {
+  const toml::node_view<const toml::node> n = t.at_path(dotted);
+  if (!n) return "(not given)";
+  std::ostringstream s;
+  s << n;
+  return s.str();
+}
+
+std::vector<std::string> section_names(const toml::table& t, const char* section) {
+  std::vector<std::string> v;
+  if (const toml::table* s = t[section].as_table()) {
+    for (auto&& kv : *s) v.emplace_back(kv.first.str());
+  }
+  return v;
+}
+
+/// What a start from `src`'s state needs of the new case `now`: the same particle types (names,
+/// in order, and counts), materials, walls, fluid backend and fluid mesh. Returns one line per
+/// difference, empty when none.
+std::string start_mismatch(const toml::table& src, const toml::table& now) {
+  std::string out;
+  const auto join = [](const std::vector<std::string>& v) {
+    std::string j;
+    for (const std::string& s : v) j += (j.empty() ? "" : ", ") + s;
+    return "[" + j + "]";
+  };
+  for (const char* section : {"particles", "materials", "walls"}) {
+    const auto a = section_names(src, section), b = section_names(now, section);
+    if (a != b) out += fmt::format("\n  [{}]: {} in the source, {} here", section, join(a), join(b));
+  }
+  std::vector<std::string> keys;
+  for (const std::string& type : section_names(src, "particles")) keys.push_back("particles." + type + ".count");
+  for (const char* k : {"fluid.backend", "fluid.openfoam.template", "fluid.openfoam.cells",
+                        "fluid.openfoam.processes", "fluid.builtin.lo", "fluid.builtin.hi",
+                        "fluid.builtin.cells"}) {
+    keys.emplace_back(k);
+  }
+  for (const std::string& k : keys) {
+    const std::string a = node_text(src, k), b = node_text(now, k);
+    if (a != b) out += fmt::format("\n  {}: {} in the source, {} here", k, a, b);
+  }
+  return out;
+}
+
+/// The cut of o.from, checked against the prepared case: no --record, a state that fits, an
+/// end time after the cut. Throws RunFailure(2) with the reasons.
+FromCut check_from(const RunOptions& o, const Prepared& p) {
+  if (!o.record.empty()) {
+    throw RunFailure(2, "--record and --from: a recording starts at a run's first step; record "
+                        "the source run instead");
+  }
+  FromCut from;
+  try {
+    from = find_from(o.from);
+  } catch (const config::CaseError& e) {
+    throw RunFailure(2, fmt::format("--from {}: {}", o.from, e.what()));
+  }
+  if (const std::string m = start_mismatch(from.source.table, p.loaded.table); !m.empty()) {
+    throw RunFailure(2, fmt::format("--from {}: the state of that run does not fit {}: a start "
+                                    "from another run's checkpoint keeps its particles, walls "
+                                    "and fluid mesh, and these differ:{}",
+                                    o.from, o.case_file, m));
+  }
+  const double tol = 1e-9 * std::max(1.0, p.settings.end_time);
+  if (p.settings.end_time <= from.state.time + tol) {
+    throw RunFailure(2, fmt::format("--from {}: the checkpoint is at t = {:.10g} s, the case's "
+                                    "end time (run.end_time, or --end-time) is {:.10g} s: give a "
+                                    "later one",
+                                    o.from, from.state.time, p.settings.end_time));
+  }
+  return from;
+}
+
+}  // namespace
+
 CheckedCase check_case(const RunOptions& o) {
   try {
     const Prepared p = prepare(o);
+    if (!o.from.empty()) (void)check_from(o, p);
     return {p.settings.name, p.text};
   } catch (const config::CaseError& e) {
     throw CaseProblem(2, e.what());
@@ -1118,7 +1292,23 @@ int run_command(const RunOptions& o) {
     std::cerr << "bedsim run: " << e.what() << "\n";
     return e.exit_status;
   }
+  FromCut from;
+  if (!o.from.empty()) {
+    try {
+      from = check_from(o, p);
+    } catch (const RunFailure& e) {
+      std::cerr << "bedsim run: " << e.what() << "\n";
+      return e.exit_status;
+    }
+  }
   const fs::path dir = o.out_dir.empty() ? fs::path("runs") / p.settings.name : fs::path(o.out_dir);
+  if (!o.from.empty() && fs::exists(dir) &&
+      fs::equivalent(fs::absolute(dir), fs::absolute(from.run))) {
+    std::cerr << fmt::format("bedsim run: --from {} and --out {} are the same run: give another "
+                             "--out (bedsim resume continues a run in place)\n",
+                             o.from, dir.string());
+    return 2;
+  }
   if (fs::exists(dir) && !fs::is_empty(dir)) {
     if (!o.force) {
       std::cerr << fmt::format("bedsim run: {} exists and is not empty; nothing was changed. "
@@ -1133,12 +1323,31 @@ int run_command(const RunOptions& o) {
   write_text(dir / "case.toml", read_text(o.case_file));
   write_text(dir / "case.resolved.toml", p.text);
   write_text(dir / "case.dir", fs::absolute(p.loaded.directory).string());
+  if (!o.from.empty()) {
+    // A copy of the cut, with a note of whose it is: the first sitting restarts both peers from
+    // it as a resume would, their checkpoints of this run's case hash from then on.
+    const fs::path copy = dir / "checkpoints" / from.name;
+    std::error_code ec;
+    fs::create_directories(copy.parent_path(), ec);
+    fs::copy(from.cut, copy, fs::copy_options::recursive, ec);
+    if (ec) {
+      std::cerr << fmt::format("bedsim run: cannot copy {} to {}: {}\n", from.cut.string(),
+                               copy.string(), ec.message());
+      return 3;
+    }
+    write_text(dir / "start.from",
+               fmt::format("checkpoint {}\nhash {}\nsource {}\ntime {:.17g}\n", from.name, from.hash,
+                           fs::absolute(from.cut).string(), from.state.time));
+    write_text(dir / "checkpoints" / "latest", from.name);
+    std::cerr << fmt::format("bedsim: starting from {} (t = {:.6g} s, coupling step {})\n",
+                             from.cut.string(), from.state.time, from.state.step);
+  }
   if (o.force) {
     write_text(dir / "case.forced",
                "bedsim run --force: the hard limits of bedsim check are warnings in this run "
                "(bedsim resume keeps them so)\n");
   }
-  return CoupledRun(std::move(p), dir, o.record, o.record_limit_mb, false, o.transport).run();
+  return CoupledRun(std::move(p), dir, o.record, o.record_limit_mb, !o.from.empty(), o.transport).run();
 }
 
 int resume_command(const std::string& run_dir, double end_time, int threads,

@@ -47,6 +47,8 @@ struct RunOptions {
   bool force = false;             // --force: replace an existing run directory, and run a
                                   // case beyond a hard limit (warned; docs/stability.md)
   Transport transport;            // --bind, --keys
+  std::string from;               // --from RUN or RUN/checkpoints/NAME: start from that cut
+                                  // (docs/orchestrator.md, "Starting from another run")
 };
 
 /// `bedsim run`: returns the process exit status (0 done, 2 bad input, 3 a peer failed,

@@ -87,7 +87,7 @@ void set_block_cells(const fs::path& dict, const std::array<int, 3>& cells) {
 FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
                           const std::string& run_dir, const std::string& bin,
                           const std::string& endpoint, const std::string& hash,
-                          const std::string& resume_path) {
+                          const std::string& resume_path, const std::string& start_hash) {
   FluidLaunch l;
   // Absolute: the OpenFOAM utilities run in the case folder (cd), and a relative run
   // directory (the default runs/<name>) would not be found from there.
@@ -110,7 +110,7 @@ FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
   if (s.backend == "openfoam") {
     l.name = "bedsimFoam";
     const fs::path foam = run / "fluid" / "openfoam";
-    if (resume_path.empty()) {
+    if (resume_path.empty() || !fs::exists(foam / "system" / "controlDict")) {
       const fs::path tmpl = fs::path(case_dir) / s.openfoam_template;
       if (!fs::exists(tmpl / "system" / "controlDict")) {
         throw std::runtime_error(fmt::format(
@@ -147,6 +147,10 @@ FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
     if (!resume_path.empty()) {
       solver.push_back("-resumeFrom");
       solver.push_back(fs::absolute(resume_path).string());
+      if (!start_hash.empty()) {
+        solver.push_back("-startHash");
+        solver.push_back(start_hash);
+      }
     }
     if (s.openfoam_processes > 1) {
       l.argv = {"mpirun", "--allow-run-as-root", "--oversubscribe", "-np",
@@ -167,7 +171,8 @@ FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
 std::vector<std::string> dem_command(const RunSettings& s, const std::string& bin,
                                      const std::string& run_dir, const std::string& endpoint,
                                      const std::string& hash, const std::string& resume_state,
-                                     bool force_limits) {
+                                     bool force_limits, const std::string& start_hash,
+                                     double start_time) {
   std::vector<std::string> dem = {bin + "/bedsim-dem", "serve",
                                   "--endpoint", endpoint,
                                   "--case", (fs::path(run_dir) / "case.resolved.toml").string(),
@@ -180,6 +185,12 @@ std::vector<std::string> dem_command(const RunSettings& s, const std::string& bi
   if (!resume_state.empty()) {
     dem.push_back("--resume");
     dem.push_back(resume_state);
+    if (!start_hash.empty()) {
+      dem.push_back("--start-hash");
+      dem.push_back(start_hash);
+      dem.push_back("--start-time");
+      dem.push_back(fmt::format("{:.17g}", start_time));
+    }
   }
   if (force_limits) dem.push_back("--force-limits");
   return dem;

@@ -34,7 +34,8 @@ struct AccuracyOptions {
   void add_to(CLI::App* app, const char* reference_help) {
     app->add_option("--measures", measures,
                     "series.csv columns to chart as error against wall time, with the Pareto "
-                    "front (speed_accuracy.png/.csv): A,B,...");
+                    "front (speed_accuracy.png/.csv): A,B,...; COL:rise, the error against the "
+                    "reference's change over its run (temperatures)");
     app->add_option("--reference", reference, reference_help);
     app->add_option("--reference-value", values,
                     "COL=VALUE: an analytic or experimental reference for a measure");
@@ -66,6 +67,11 @@ int main(int argc, char** argv) {
   CLI::App* run_cmd = app.add_subcommand("run", "Run a case");
   add_case_options(run_cmd);
   run_cmd->add_option("--out", run.out_dir, "Run directory (default runs/<case name>)");
+  run_cmd->add_option("--from", run.from,
+                      "Start from another run's state: RUN (its latest checkpoint) or "
+                      "RUN/checkpoints/NAME; this case's settings from there on, the contact "
+                      "history afresh")
+      ->check(CLI::ExistingDirectory);
   run_cmd->add_option("--record", run.record, "Record every message to FILE");
   run_cmd->add_option("--record-limit", run.record_limit_mb,
                       "Stop recording (the run goes on) before the file passes this many MB")
@@ -126,6 +132,10 @@ int main(int argc, char** argv) {
   sweep_cmd->add_option("--set", sweep.base.sets, "Override a case key in every point, KEY=VALUE");
   sweep_cmd->add_option("--end-time", sweep.base.end_time, "Simulated end time of every point, s");
   sweep_cmd->add_option("--threads", sweep.base.threads, "DEM threads")->check(CLI::PositiveNumber);
+  sweep_cmd->add_option("--from", sweep.base.from,
+                        "Start every point from this run's latest checkpoint (RUN) or from a "
+                        "checkpoint directory (RUN/checkpoints/NAME)")
+      ->check(CLI::ExistingDirectory);
   sweep_cmd->add_flag("--force", sweep.force, "Replace a different sweep (or anything else) in --out");
   bool sweep_no_plot = false;
   sweep_cmd->add_flag("--no-plot", sweep_no_plot, "Do not plot at the end");

@@ -46,7 +46,7 @@ void Progress::update(double t, double end, std::uint64_t step,
   if (const auto it = dem.find("T_mean"); it != dem.end()) extra = fmt::format(" | T_mean {:.2f} K", it->second);
   const std::string line = fmt::format("bedsim: t = {:.4g} / {:.4g} s ({:5.1f} %) | {:.1f} steps/s | "
                                        "{:.3g} s/s | left {}{}",
-                                       t, end, 100.0 * t / end, steps, rate, hms(left), extra);
+                                       t, end, end > origin_ ? 100.0 * (t - origin_) / (end - origin_) : 100.0, steps, rate, hms(left), extra);
   if (tty_) {
     std::fprintf(stderr, "\r%s\033[K", line.c_str());
     line_open_ = true;

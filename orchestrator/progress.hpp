@@ -19,6 +19,9 @@ class Progress {
   void update(double t, double end, std::uint64_t step, const std::map<std::string, double>& dem);
   /// Ends the in-place line.
   void finish(double t, double end);
+  /// The simulated time the run's own span starts from (a run --from another's cut): the
+  /// percentage done counts from there (default 0).
+  void set_origin(double t0) { origin_ = t0; }
 
  private:
   using Clock = std::chrono::steady_clock;
@@ -27,6 +30,7 @@ class Progress {
   double interval_ = 30.0;
   Clock::time_point start_ = Clock::now(), last_ = Clock::now();
   double t_start_ = -1.0;
+  double origin_ = 0.0;
   std::uint64_t step_start_ = 0;
 };
 

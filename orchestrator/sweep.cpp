@@ -332,6 +332,9 @@ int sweep_command(const SweepOptions& o) {
                    json_quoted(o.grid ? "grid" : "one-at-a-time"), json_list(o.base.sets),
                    json_quoted(o.base.fluid), o.base.end_time > 0 ? fmt::format("{}", o.base.end_time) : "null",
                    o.base.threads);
+  if (!o.base.from.empty()) {
+    j += fmt::format("  \"from\": {},\n", json_quoted(fs::absolute(o.base.from).lexically_normal().string()));
+  }
   j += "  \"groups\": [\n";
   for (std::size_t g = 0; g < groups.size(); ++g) {
     j += fmt::format("    {{\"name\": {}, \"keys\": {}, \"points\": [", json_quoted(groups[g].name),
@@ -429,6 +432,7 @@ int sweep_command(const SweepOptions& o) {
       if (!o.base.fluid.empty()) argv.insert(argv.end(), {"--fluid", o.base.fluid});
       if (o.base.end_time > 0) argv.insert(argv.end(), {"--end-time", fmt::format("{:.17g}", o.base.end_time)});
       if (o.base.threads > 0) argv.insert(argv.end(), {"--threads", std::to_string(o.base.threads)});
+      if (!o.base.from.empty()) argv.insert(argv.end(), {"--from", o.base.from});
     }
     const int rc = run_child(argv);
     if (g_signal != 0 || rc == 130) {

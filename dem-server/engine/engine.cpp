@@ -1026,6 +1026,71 @@ void Engine::load_state(const State& s) {
   }
 }
 
+void Engine::start_from(const State& s, double time) {
+  const std::size_t n = s.particles.size();
+  if (s.wall_state.size() != n * walls_.size()) {
+    throw std::invalid_argument("the state has " + std::to_string(n == 0 ? 0 : s.wall_state.size() / n) +
+                                " walls per particle, this case " + std::to_string(walls_.size()));
+  }
+  for (std::uint16_t type : s.particles.type) {
+    if (type >= types_.size()) {
+      throw std::invalid_argument("the state has a particle of type " + std::to_string(type) +
+                                  ", this case " + std::to_string(types_.size()) + " types");
+    }
+  }
+  if (s.shells_on.size() != materials_.size()) {
+    throw std::invalid_argument("the state has " + std::to_string(s.shells_on.size()) +
+                                " materials, this case " + std::to_string(materials_.size()));
+  }
+  clock_steps_ = 0;
+  clock_origin_ = time;
+  steps_ = s.steps;
+  next_id_ = s.next_id;
+  p_ = s.particles;
+  radius_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) radius_[i] = types_[p_.type[i]].bounding_radius;
+  sweep_.assign(n, 0.0);
+  list_ = NeighborList();
+  old_list_ = NeighborList();
+  pair_state_.clear();
+  old_pair_state_.clear();
+  pair_result_.clear();
+  pair_touching_.clear();
+  sub_springs_.clear();
+  old_sub_springs_.clear();
+  wall_state_.assign(n * walls_.size(), WallState{});
+  wall_sub_xi_.assign(clumps_ ? n * walls_.size() * static_cast<std::size_t>(clump_max_) : 0,
+                      Vec3::Zero());
+  // The gas seen at the particles carries over; how it acts on them (drag law, reference
+  // area, Nusselt correlation, buoyancy) is this engine's.
+  const FluidForcing own = fluid_;
+  fluid_ = s.fluid;
+  fluid_.drag = own.drag;
+  fluid_.buoyancy = own.buoyancy;
+  fluid_.drag_area = own.drag_area;
+  fluid_.nusselt = own.nusselt;
+  exchange_ = s.exchange;
+  // The intra-particle model is this engine's too: the state's shells where it resolves them
+  // (shells, or auto once on), their volume mean where it is lumped, shells filled with the
+  // particle's temperature where it starts resolving them.
+  shells_on_ = s.shells_on;
+  for (std::size_t m = 0; m < materials_.size(); ++m) {
+    if (shells_on_[m] && settings_.heat.intra_particle == IntraParticle::Lumped) {
+      for (std::size_t i = 0; i < n; ++i) {
+        if (types_[p_.type[i]].material == m) p_.temperature[i] = mean_temperature(i);
+      }
+      shells_on_[m] = 0;
+    } else if (!shells_on_[m] && settings_.heat.intra_particle == IntraParticle::Shells) {
+      enable_shells(m);
+    }
+  }
+  frozen_ = false;
+  frozen_pair_conductance_.clear();
+  frozen_wall_conductance_.clear();
+  thermal_rate_max_ = 0.0;
+  forces_ready_ = false;
+}
+
 void Engine::freeze() {
   if (frozen_) return;
   for (std::size_t i = 0; i < size(); ++i) {

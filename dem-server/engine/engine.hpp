@@ -155,11 +155,19 @@ class Engine {
   double fluid_lift_ratio() const;
   /// Sets the simulated time to zero (after a settling phase: the run's clock starts when the
   /// gas is switched on). The step counter keeps counting.
-  void reset_clock() { clock_steps_ = 0; }
+  void reset_clock() {
+    clock_steps_ = 0;
+    clock_origin_ = 0.0;
+  }
+  /// Where the clock started, s: 0, or the time of another run's state this engine started from
+  /// (start_from: the steps count from there at this engine's dt). Checkpointed by the server.
+  double clock_origin() const { return clock_origin_; }
+  void set_clock_origin(double t) { clock_origin_ = t; }
 
   std::size_t size() const { return p_.size(); }
-  /// Simulated time, s: the steps since the clock started times dt (no accumulated sum).
-  double time() const { return static_cast<double>(clock_steps_) * settings_.dt; }
+  /// Simulated time, s: the clock's origin plus the steps since it started times dt (no
+  /// accumulated sum).
+  double time() const { return clock_origin_ + static_cast<double>(clock_steps_) * settings_.dt; }
   std::uint64_t step_count() const { return steps_; }
 
   const DemSettings& settings() const { return settings_; }
@@ -245,6 +253,13 @@ class Engine {
   struct State;
   void save_state(State& s) const;
   void load_state(const State& s);
+  /// A new start from another run's state (bedsim run --from) at simulated time `time` (the
+  /// state's: its dt may not be this engine's, so the clock restarts there): its particles
+  /// (poses, velocities, temperatures, shells) and exchange totals under this engine's
+  /// settings, with the contact history begun afresh: no neighbour list, no tangential
+  /// springs, the bed not frozen, forces evaluated at the first step. The particle types and
+  /// walls must be the state's (the same count of each; throws std::invalid_argument otherwise).
+  void start_from(const State& s, double time);
 
  private:
   struct PairResult {
@@ -338,6 +353,7 @@ class Engine {
 
   double max_skin_ = 0.0;          // the adaptive skin's upper bound, m
   std::uint64_t clock_steps_ = 0;  // steps since the clock started
+  double clock_origin_ = 0.0;      // s: the time the clock started from
   std::uint64_t steps_ = 0;
   bool forces_ready_ = false;
   std::uint32_t next_id_ = 0;

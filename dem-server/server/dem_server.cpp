@@ -389,8 +389,20 @@ void DemServer::settle() {
 
 void DemServer::resume() {
   CheckpointExtras extras;
-  const Engine::State state = read_checkpoint(opt_.resume_from, opt_.case_hash, extras);
-  engine_->load_state(state);
+  const bool start = !opt_.start_hash.empty();
+  const Engine::State state =
+      read_checkpoint(opt_.resume_from, start ? opt_.start_hash : opt_.case_hash, extras);
+  if (start) {
+    try {
+      engine_->start_from(state, opt_.start_time);
+    } catch (const std::invalid_argument& e) {
+      throw ServerError(pb::Error::CODE_CASE_MISMATCH, 2,
+                        fmt::format("{} cannot start this case: {}", opt_.resume_from, e.what()));
+    }
+  } else {
+    engine_->load_state(state);
+    if (extras.count("clock_origin")) engine_->set_clock_origin(extras.at("clock_origin"));
+  }
   step_ = static_cast<std::uint64_t>(extras.at("coupling_step"));
   thermal_start_ = extras.at("thermal_energy_start");
   if (extras.count("frozen_seconds")) {
@@ -404,8 +416,8 @@ void DemServer::resume() {
     fields_.resize(cells_);
     coupler_->deposit_voidage(*engine_, fields_);
   }
-  spdlog::info("resumed from {} at step {}, t = {:.6g} s", opt_.resume_from, step_,
-               engine_->time());
+  spdlog::info("{} {} at step {}, t = {:.6g} s", start ? "started from the particles of" : "resumed from",
+               opt_.resume_from, step_, engine_->time());
 }
 
 void DemServer::advance(const pb::FluidToParticle& gas) {
@@ -655,7 +667,8 @@ void DemServer::checkpoint(const pb::Control& c, std::uint64_t of_sequence) {
   const CheckpointExtras extras = {{"coupling_step", static_cast<double>(step_)},
                                    {"thermal_energy_start", thermal_start_},
                                    {"frozen_seconds", frozen_seconds_},
-                                   {"thaws", static_cast<double>(thaws_)}};
+                                   {"thaws", static_cast<double>(thaws_)},
+                                   {"clock_origin", engine_->clock_origin()}};
   const std::string path = c.path() + "/dem.state";
   try {
     write_checkpoint(path, state, extras, opt_.case_hash);

@@ -24,6 +24,10 @@ struct ServeOptions {
   std::string case_hash;  // of the resolved case, compared at the handshake
   std::string output_dir;
   std::string resume_from;  // a checkpoint file, or empty for a fresh run
+  // Non-empty: resume_from is another run's checkpoint, of this case hash (bedsim run --from):
+  // its particles start this case, the contact history afresh (Engine::start_from).
+  std::string start_hash;
+  double start_time = 0.0;  // s: the simulated time of that checkpoint (its conductor's)
   int threads = 1;
   int heartbeat_interval_ms = 1000;
   int heartbeat_timeout_ms = 10000;

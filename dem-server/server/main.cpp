@@ -64,6 +64,14 @@ int main(int argc, char** argv) {
   serve_cmd->add_option("--out", serve.output_dir, "Run directory")->required();
   serve_cmd->add_option("--threads", serve.threads, "OpenMP threads")->check(CLI::PositiveNumber);
   serve_cmd->add_option("--resume", serve.resume_from, "Checkpoint file to resume from");
+  serve_cmd->add_option("--start-hash", serve.start_hash,
+                        "The --resume checkpoint is another run's, of this case hash: start this "
+                        "case from its particles, the contacts afresh (bedsim run --from)")
+      ->needs("--resume");
+  serve_cmd->add_option("--start-time", serve.start_time,
+                        "With --start-hash: the checkpoint's simulated time, s (the clock restarts "
+                        "there at this case's dem.dt)")
+      ->needs("--start-hash");
   serve_cmd->add_option("--heartbeat-interval-ms", serve.heartbeat_interval_ms);
   serve_cmd->add_option("--heartbeat-timeout-ms", serve.heartbeat_timeout_ms);
   serve_cmd->add_option("--step-timeout-ms", serve.step_timeout_ms);

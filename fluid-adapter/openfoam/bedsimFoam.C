@@ -33,7 +33,11 @@ Description
 
 Usage
     bedsimFoam -case DIR -endpoint ENDPOINT -caseHash HASH
-               [-heartbeatMs N] [-resumeFrom PATH] [-parallel]
+               [-heartbeatMs N] [-resumeFrom PATH [-startHash HASH]] [-parallel]
+
+    -startHash: the checkpoint is another run's, of that case hash (bedsim
+    run --from): its fields start this case, whose bedsimProperties and
+    time step (from the DEM's times) apply from the first step on.
 
     Like every OpenFOAM program it needs WM_PROJECT_DIR (Debian:
     /usr/share/openfoam) in its environment: OpenFOAM's static initialisers
@@ -161,7 +165,12 @@ int runSolver(Foam::argList& args)
         if (resume)
         {
             const fileName resumeDir(args.get<fileName>("resumeFrom"));
-            resumeState = readCheckpointState(resumeDir, caseHash);
+            const string startHash
+            (
+                args.found("startHash")
+              ? string(args.get<string>("startHash")) : string(caseHash)
+            );
+            resumeState = readCheckpointState(resumeDir, startHash);
             runTimePtr = resumedTime(args, resumeState);
             restoreCheckpointFiles(resumeDir, runTimePtr());
             Info<< "Resuming from " << resumeDir << " at step "
@@ -676,6 +685,13 @@ int main(int argc, char *argv[])
         "resumeFrom",
         "PATH",
         "Resume from the checkpoint written into PATH by CHECKPOINT"
+    );
+    argList::addOption
+    (
+        "startHash",
+        "HASH",
+        "With -resumeFrom: the checkpoint is another run's, of case hash HASH"
+        " (bedsim run --from); this case starts from its fields"
     );
 
     // Every step allocates and frees field temporaries of a few 100 kB: keep

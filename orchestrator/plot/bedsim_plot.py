@@ -25,7 +25,9 @@ deviation.json (mean and maximum of |eps|).
 measure's relative error at the run's last row against the run's wall time, log axes, the
 Pareto front marked; the reference is --reference-value COL=VALUE (analytic or experimental)
 where given, else the run --reference names (default the costliest: the finest setting). For
-a sweep the chart holds every point.
+a sweep the chart holds every point. COL:rise measures the error of COL against the reference's
+change over its own run (its last row less its first): for temperatures, whose zero is
+arbitrary, |T - T_ref| / |T_ref - T_ref(first row)| rather than a fraction of 300 K.
 Runs with Debian's python3-matplotlib (/usr/bin/python3).
 """
 import argparse
@@ -481,6 +483,14 @@ def speed_accuracy(runs, labels, measures, reference, ref_values, out):
     wall time, log axes, the Pareto front marked. m_ref: --reference-value COL=VALUE (an
     analytic or experimental value) where given, else the reference run's value (--reference
     LABEL; default the costliest run, the finest setting)."""
+    # "COL:rise": the error against the reference's change over its run, not its value.
+    column = {}
+    for m in measures:
+        col, _, how = m.partition(":")
+        if how not in ("", "rise"):
+            fail(f"--measures {m}: the only suffix is :rise (the error against the reference's "
+                 f"change over its run)")
+        column[m] = col
     rows = []
     for run, label in zip(runs, labels):
         s = read_series(run)
@@ -488,10 +498,11 @@ def speed_accuracy(runs, labels, measures, reference, ref_values, out):
         if wall is None:
             print(f"bedsim plot: {label}: no wall time in run.json: left out of the speed-accuracy chart")
             continue
-        missing = [m for m in measures if m not in s]
+        missing = sorted({column[m] for m in measures if column[m] not in s})
         if missing:
             fail(f"{run}/series.csv has no column {', '.join(missing)} (--measures names series.csv columns)")
-        rows.append({"label": label, "wall": wall, "values": {m: s[m][-1] for m in measures}})
+        rows.append({"label": label, "wall": wall, "values": {m: s[column[m]][-1] for m in measures},
+                     "first": {m: s[column[m]][0] for m in measures}})
     if not rows:
         fail("no run has a wall time yet: nothing to chart against cost")
     labels_present = [r["label"] for r in rows]
@@ -499,17 +510,22 @@ def speed_accuracy(runs, labels, measures, reference, ref_values, out):
         fail(f"--reference {reference}: no such run here (runs: {', '.join(labels_present)})")
     ref_row = (next(r for r in rows if r["label"] == reference) if reference is not None
                else max(rows, key=lambda r: r["wall"]))
-    refs, ref_names = {}, {}
+    refs, ref_names, scales = {}, {}, {}
     for m in measures:
-        if m in ref_values:
-            refs[m], ref_names[m] = ref_values[m], f"{m} = {ref_values[m]:g} (given)"
+        c = column[m]
+        if c in ref_values:
+            refs[m], ref_names[m] = ref_values[c], f"{c} = {ref_values[c]:g} (given)"
         else:
-            refs[m], ref_names[m] = ref_row["values"][m], f"{ref_row['label']} ({m} = {ref_row['values'][m]:.6g})"
+            refs[m], ref_names[m] = ref_row["values"][m], f"{ref_row['label']} ({c} = {ref_row['values'][m]:.6g})"
+        if m != c:
+            scales[m] = abs(refs[m] - ref_row["first"][m])
+            ref_names[m] += f", against its rise {scales[m]:.6g}"
+        else:
+            scales[m] = abs(refs[m])
     for r in rows:
         r["errors"] = {}
         for m in measures:
-            ref = refs[m]
-            r["errors"][m] = abs(r["values"][m] - ref) / (abs(ref) if ref != 0 else 1.0)
+            r["errors"][m] = abs(r["values"][m] - refs[m]) / (scales[m] if scales[m] != 0 else 1.0)
     ncols = min(2, len(measures))
     nrows = (len(measures) + ncols - 1) // ncols
     fig, axes = plt.subplots(nrows, ncols, figsize=(6.0 * ncols, 4.6 * nrows), squeeze=False)
@@ -517,7 +533,7 @@ def speed_accuracy(runs, labels, measures, reference, ref_values, out):
         ax.set_visible(False)
     fronts = {}
     for ax, m in zip(axes.flat, measures):
-        pts = [r for r in rows if not (r is ref_row and m not in ref_values)]
+        pts = [r for r in rows if not (r is ref_row and column[m] not in ref_values)]
         costs = [r["wall"] for r in pts]
         errs = [r["errors"][m] for r in pts]
         # A zero error has no place on a log axis: it is drawn at the axis floor, open marker.
@@ -541,7 +557,8 @@ def speed_accuracy(runs, labels, measures, reference, ref_values, out):
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("wall time (s)")
-        ax.set_ylabel(f"relative error of {m}")
+        ax.set_ylabel(f"error of {column[m]} relative to the reference's rise" if m != column[m]
+                      else f"relative error of {m}")
         ax.set_title(f"{m}\nreference: {ref_names[m]}", fontsize=8)
         ax.grid(alpha=0.3, which="both")
     save(fig, out, "speed_accuracy.png")

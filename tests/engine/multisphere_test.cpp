@@ -353,6 +353,31 @@ TEST(MultiSphere, ClumpPourIsDeterministicAndResumesBitForBit) {
   EXPECT_FALSE(same_state(blank, ref));
 }
 
+// Scenario: a bed of super-ellipsoid cylinders poured for 0.12 s (contacts with their
+// springs) handed to a scene of 5-sphere clumps of the same cylinder (bedsim run --from with
+// another contact model). Expectations: load_state refuses it (the state has no sphere
+// springs); start_from takes it, the contact history afresh, and the clumps (inside the
+// cylinders they stand for: no new overlaps) pour on without an escape for 0.02 s.
+TEST(MultiSphere, ClumpsStartFromASuperEllipsoidBed) {
+  SceneSpec spec;
+  const ContactLaw l = law(7000.0, 2000.0, 0.9, 0.3);
+  const Vec3 lo(0, 0, 0), hi(0.03, 0.03, 0.06);
+  spec.walls = box_walls(lo, hi);
+  spec.settings = settings(2e-5, Vec3(0, 0, -9.81), l, l, lo, hi);
+  Engine se = poured_box(200, 21, hi);
+  for (int s = 0; s < 6000; ++s) se.step();
+  ASSERT_GT(se.counters().contacts, 0u);
+  Engine::State cut;
+  se.save_state(cut);
+  Engine clumps = clump_engine(spec, 5);
+  EXPECT_THROW(clumps.load_state(cut), std::invalid_argument);
+  clumps.start_from(cut, se.time());
+  for (int s = 0; s < 1000; ++s) clumps.step();
+  EXPECT_EQ(clumps.size(), 200u);
+  EXPECT_EQ(clumps.escaped(), 0u);
+  EXPECT_GT(clumps.counters().contacts, 0u);
+}
+
 toml::table parse(const std::string& text) { return toml::parse(text); }
 
 std::string case_text(const std::string& extra_type_keys, const std::string& second_type = "") {

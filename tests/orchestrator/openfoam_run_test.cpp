@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "support/csv.hpp"
 #include "support/process_runner.hpp"
 
 namespace bedsim::test {
@@ -15,15 +16,6 @@ namespace {
 namespace fs = std::filesystem;
 
 bool have_openfoam() { return fs::exists(bin("bedsimFoam")); }
-
-/// The number after "key": in a JSON text (NaN if absent). (No std::regex: GCC 12 warns
-/// inside it under -Werror.)
-double json_number(const std::string& json, const std::string& key) {
-  const std::string tag = "\"" + key + "\": ";
-  const std::size_t at = json.find(tag);
-  if (at == std::string::npos) return std::nan("");
-  return std::strtod(json.c_str() + at + tag.size(), nullptr);
-}
 
 // Scenario: the demo (150 steel cylinders settle, then 373 K gas at 2 m/s and a 373 K floor
 // heat them) run for 0.05 s of heating with `--fluid openfoam` completes, and its series shows

@@ -146,6 +146,22 @@ TEST(SpeedAccuracy, SweepOfTheSphereCountChartsErrorAgainstCost) {
   }
   expect_pareto_consistent(rows, "coordination_number", "");
 
+  // bed_height:rise: the error against the reference's change of bed height over its run (the
+  // pour falls from its insertion height), not against the height itself.
+  const ProcessResult rise = run_process(
+      {bin("bedsim"), "plot", out.string(), "--measures", "bed_height:rise,bed_height"}, 300);
+  ASSERT_EQ(rise.exit_code, 0) << rise.output;
+  rows = read_chart(chart);
+  const Csv ref_series = read_csv(out / costliest / "series.csv");
+  const double h_ref = ref_series["bed_height"][ref_series.rows - 1];
+  const double fall = std::fabs(h_ref - ref_series["bed_height"][0]);
+  ASSERT_GT(fall, 1e-3);
+  for (const std::string& p : points) {
+    const double h = last(out / p, "bed_height");
+    EXPECT_NEAR(rows.at(p).error.at("bed_height:rise"), std::fabs(h - h_ref) / fall, 1e-5) << p;
+    EXPECT_NEAR(rows.at(p).error.at("bed_height"), std::fabs(h - h_ref) / h_ref, 1e-5) << p;
+  }
+
   const ProcessResult bad = run_process({bin("bedsim"), "plot", out.string(), "--measures", "packing"}, 120);
   EXPECT_NE(bad.exit_code, 0);
   EXPECT_TRUE(contains(bad.output, "no column packing")) << bad.output;

@@ -1,4 +1,5 @@
-// Test support: a series CSV (series.csv, bench tables) read as columns of doubles.
+// Test support: a series CSV (series.csv, bench tables) read as columns of doubles; a number
+// of a run.json.
 #pragma once
 
 #include <cmath>
@@ -41,6 +42,15 @@ inline Csv read_csv(const std::filesystem::path& p) {
     ++csv.rows;
   }
   return csv;
+}
+
+/// The number after "key": in a JSON text such as run.json (NaN if absent). (No std::regex:
+/// GCC 12 warns inside it under -Werror.)
+inline double json_number(const std::string& json, const std::string& key) {
+  const std::string tag = "\"" + key + "\": ";
+  const std::size_t at = json.find(tag);
+  if (at == std::string::npos) return std::nan("");
+  return std::strtod(json.c_str() + at + tag.size(), nullptr);
 }
 
 }  // namespace bedsim::test
