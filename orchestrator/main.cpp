@@ -2,13 +2,15 @@
 //
 //   bedsim run CASE [--fluid openfoam|builtin|prescribed|none] [--set KEY=VALUE]... [--out DIR]
 //                   [--end-time T] [--threads N] [--record FILE [--record-limit MB]] [--force]
-//                   [--bind tcp://ADDRESS:PORT [--keys DIR]]
+//                   [--bind tcp://ADDRESS:PORT [--keys DIR]] [--from RUN[/checkpoints/NAME]]
 //   bedsim check CASE [--fluid ...] [--set KEY=VALUE]... [--force]
 //   bedsim resume DIR [--end-time T] [--threads N] [--bind ENDPOINT [--keys DIR]]
 //   bedsim replay FILE --side dem|fluid [--tolerance T] [--set KEY=VALUE]... [--out DIR]
 //   bedsim replay FILE --list
 //   bedsim sweep CASE --vary KEY[+KEY...]=V1,V2,... [--vary ...] [--grid] [--out DIR] [--fluid B]
 //                [--set KEY=VALUE]... [--end-time T] [--threads N] [--force] [--no-plot]
+//                [--from RUN] [--measures COL[:rise],...] [--reference POINT] [--reference-value COL=V]
+//   bedsim plot DIR... [--measures ...]
 //   bedsim keys [--markdown]             (bedsim's case keys)
 //   bedsim keys --curve DIR              (CURVE key pairs for --keys)
 #include <CLI/CLI.hpp>

@@ -964,14 +964,9 @@ void Engine::load_state(const State& s) {
     if (type >= types_.size()) throw std::invalid_argument("Engine::load_state: unknown type");
   }
   clock_steps_ = s.clock_steps;
-  steps_ = s.steps;
-  next_id_ = s.next_id;
   forces_ready_ = s.forces_ready;
-  p_ = s.particles;
-  radius_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) radius_[i] = types_[p_.type[i]].bounding_radius;
   // The pairs' clearances were measured at these positions: nothing has moved since.
-  sweep_.assign(n, 0.0);
+  adopt_particles(s);
   list_.restore(s.list_offset, s.list_second, s.list_reference, s.list_skin, s.list_builds);
   pair_state_ = s.pair_state;
   sub_springs_.clear();
@@ -1026,6 +1021,16 @@ void Engine::load_state(const State& s) {
   }
 }
 
+void Engine::adopt_particles(const State& s) {
+  const std::size_t n = s.particles.size();
+  steps_ = s.steps;
+  next_id_ = s.next_id;
+  p_ = s.particles;
+  radius_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) radius_[i] = types_[p_.type[i]].bounding_radius;
+  sweep_.assign(n, 0.0);
+}
+
 void Engine::start_from(const State& s, double time) {
   const std::size_t n = s.particles.size();
   if (s.wall_state.size() != n * walls_.size()) {
@@ -1044,12 +1049,7 @@ void Engine::start_from(const State& s, double time) {
   }
   clock_steps_ = 0;
   clock_origin_ = time;
-  steps_ = s.steps;
-  next_id_ = s.next_id;
-  p_ = s.particles;
-  radius_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) radius_[i] = types_[p_.type[i]].bounding_radius;
-  sweep_.assign(n, 0.0);
+  adopt_particles(s);
   list_ = NeighborList();
   old_list_ = NeighborList();
   pair_state_.clear();

@@ -279,6 +279,9 @@ class Engine {
   /// implicit_drag: the drag on the kicked velocity (DragScheme::SemiImplicit).
   void kick(std::size_t i, double inv_mass, double hdt, bool exchange, bool implicit_drag);
   void pair_pass();
+  /// load_state's and start_from's common part: the state's step count, ids and particles,
+  /// their bounding radii, no sweep since (the caller checked the types).
+  void adopt_particles(const State& s);
   void particle_pass();
   void rebuild_list();
   void wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double& Q_wall);

@@ -91,10 +91,12 @@ TEST(BedsimRun, DemOnlyPourWritesSeriesAndValidVtk) {
 // Scenario: bedsim-dem is killed with SIGKILL in the middle of a run. bedsim exits non-zero
 // within seconds, naming the process and the signal; the last checkpoint is intact and
 // `bedsim resume` finishes the run with a series.csv byte-identical to an uninterrupted run's.
+// (1 s of simulated time: on an idle machine a 0.2 s run could end between its first
+// checkpoint and the kill.)
 TEST(BedsimRun, DemKilledMidRunResumesBitIdentical) {
   TempDir tmp;
   write_file(tmp.path() / "case.toml",
-             box_case(40, 0.2, "", false) + "\n");
+             box_case(40, 1.0, "", false) + "\n");
   // Frequent checkpoints so one exists when the process is killed.
   const std::vector<std::string> sets = {"--set", "run.checkpoint_interval=0.3"};
   std::vector<std::string> ref = {bin("bedsim"), "run", tmp.str("case.toml"), "--out", tmp.str("ref")};
