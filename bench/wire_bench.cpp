@@ -11,6 +11,10 @@
 //                     receives and decodes: twice encode + send + receive + decode
 //   Forward           the real topology: DEM Peer -> Hub (forwards bytes) -> fluid Peer
 //                     (decodes, re-encodes) -> Hub -> DEM Peer: the hub's extra hop
+// Step, StepSmall and Forward run with the messages through the socket (shared:0) and
+// through shared memory (shared:1, ChannelOptions::shared_memory: the socket carries 64-byte
+// descriptors; the hub copies a message out of the sender's memory, and for Forward into its
+// own for the receiver).
 // bytes_per_second counts the payload bytes moved (both directions for the round trips).
 // Run: build/bin/wire_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <atomic>
@@ -279,11 +283,28 @@ void report_payload(benchmark::State& state, const pb::Envelope& out, int transp
   state.SetLabel(transport_name(transport));
 }
 
+// Third argument 1: the peer sends through shared memory (ChannelOptions::shared_memory) and
+// the hub answers the same way; only 64-byte descriptors cross the socket.
+ChannelOptions peer_options(const benchmark::State& state, int index) {
+  ChannelOptions options;
+  options.shared_memory = state.range(index) != 0;
+  return options;
+}
+
+void report_shared(benchmark::State& state, int index, const Peer& peer) {
+  state.counters["shared"] = static_cast<double>(state.range(index));
+  // Every timed message went the way its row says (none fell back inline).
+  const TransferCounts c = peer.counts();
+  state.counters["inline_share"] =
+      static_cast<double>(c.sent_inline + c.received_inline) /
+      static_cast<double>(c.sent_inline + c.received_inline + c.sent_shared + c.received_shared);
+}
+
 void BM_Step(benchmark::State& state) {
   const int transport = static_cast<int>(state.range(0));
   const auto cells = static_cast<std::size_t>(state.range(1));
   Hub hub(endpoint(transport));
-  Peer dem(hub.endpoint(), pb::ROLE_DEM);
+  Peer dem(hub.endpoint(), pb::ROLE_DEM, peer_options(state, 2));
   say_hello(dem);
   hub.receive(kDeadline);
   std::atomic<bool> stop{false};
@@ -294,13 +315,14 @@ void BM_Step(benchmark::State& state) {
   stop = true;
   hub_thread.join();
   report_payload(state, out, transport);
+  report_shared(state, 2, dem);
 }
 
 // Small-message round trip through the wire (an Ack each way): its overhead over Floor8.
 void BM_StepSmall(benchmark::State& state) {
   const int transport = static_cast<int>(state.range(0));
   Hub hub(endpoint(transport));
-  Peer dem(hub.endpoint(), pb::ROLE_DEM);
+  Peer dem(hub.endpoint(), pb::ROLE_DEM, peer_options(state, 1));
   say_hello(dem);
   hub.receive(kDeadline);
   std::atomic<bool> stop{false};
@@ -311,6 +333,7 @@ void BM_StepSmall(benchmark::State& state) {
   stop = true;
   hub_thread.join();
   state.SetLabel(transport_name(transport));
+  report_shared(state, 1, dem);
 }
 
 // DEM -> hub -> fluid -> hub -> DEM, with the hub forwarding bytes (its real job).
@@ -318,11 +341,13 @@ void BM_Forward(benchmark::State& state) {
   const int transport = static_cast<int>(state.range(0));
   const auto cells = static_cast<std::size_t>(state.range(1));
   bedsim::bench::ForwardingTopology wire(endpoint(transport), "wire_bench",
-                                         [](pb::Envelope& in) -> pb::Envelope& { return in; });
+                                         [](pb::Envelope& in) -> pb::Envelope& { return in; },
+                                         peer_options(state, 2));
   pb::Envelope out, in;
   fill_step(out, cells);
   time_round_trips(state, wire.dem(), out, in, pb::ROLE_FLUID);
   report_payload(state, out, transport);
+  report_shared(state, 2, wire.dem());
 }
 
 void cells_args(benchmark::internal::Benchmark* b) {
@@ -333,16 +358,25 @@ void transport_cells_args(benchmark::internal::Benchmark* b) {
     for (std::int64_t cells : {1000, 10000, 100000, 1000000}) b->Args({transport, cells});
   }
 }
+void transport_cells_shared_args(benchmark::internal::Benchmark* b) {
+  for (std::int64_t shared : {0, 1}) {
+    for (std::int64_t transport : {0, 1}) {
+      for (std::int64_t cells : {1000, 10000, 100000, 1000000}) b->Args({transport, cells, shared});
+    }
+  }
+}
 
 BENCHMARK(BM_Memcpy)->Apply(cells_args)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Encode)->Apply(cells_args)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Decode)->Apply(cells_args)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_DecodeFresh)->Apply(cells_args)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Floor8)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_StepSmall)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_StepSmall)
+    ->Args({0, 0})->Args({1, 0})->Args({0, 1})->Args({1, 1})
+    ->UseRealTime()->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RawZmqStep)->Apply(transport_cells_args)->UseRealTime()->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Step)->Apply(transport_cells_args)->UseRealTime()->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Forward)->Apply(transport_cells_args)->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Step)->Apply(transport_cells_shared_args)->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Forward)->Apply(transport_cells_shared_args)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

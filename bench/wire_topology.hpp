@@ -17,7 +17,7 @@ namespace bedsim::bench {
 
 namespace pb = wire::pb;
 
-/// A Hub at `endpoint` with a connected DEM and fluid Peer. The hub thread forwards every frame
+/// A Hub at `endpoint` with a connected DEM and fluid Peer (both with `peer_options`). The hub thread forwards every frame
 /// to the other peer; the fluid thread answers every envelope `in` it receives by sending
 /// `answer(in)` to the DEM (in itself, or an envelope of the caller's). Stops and joins both
 /// threads on destruction.
@@ -25,8 +25,11 @@ class ForwardingTopology {
  public:
   using Answer = std::function<pb::Envelope&(pb::Envelope& in)>;
 
-  ForwardingTopology(const std::string& endpoint, const std::string& program, Answer answer)
-      : hub_(endpoint), dem_(hub_.endpoint(), pb::ROLE_DEM), fluid_(hub_.endpoint(), pb::ROLE_FLUID) {
+  ForwardingTopology(const std::string& endpoint, const std::string& program, Answer answer,
+                     const wire::ChannelOptions& peer_options = {})
+      : hub_(endpoint),
+        dem_(hub_.endpoint(), pb::ROLE_DEM, peer_options),
+        fluid_(hub_.endpoint(), pb::ROLE_FLUID, peer_options) {
     hello(dem_, program);
     hello(fluid_, program);
     hub_.receive(kDeadline);

@@ -13,6 +13,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <deque>
 #include <filesystem>
@@ -591,6 +592,18 @@ void CoupledRun::start_children() {
     dem_env = {server, "BEDSIM_CURVE_KEY=" + (k / "dem.key").string()};
     fluid_env = {server, "BEDSIM_CURVE_KEY=" + (k / "fluid.key").string()};
   }
+  // The children run on this host: their messages go through shared memory (docs/transport.md)
+  // unless the user's BEDSIM_SHARED_MEMORY=0, which they inherit, says otherwise.
+  if (const char* shm = std::getenv("BEDSIM_SHARED_MEMORY")) {
+    if (std::strcmp(shm, "0") != 0 && std::strcmp(shm, "1") != 0) {
+      throw RunFailure(2, fmt::format("BEDSIM_SHARED_MEMORY is '{}': expected 1 (messages through "
+                                      "shared memory, the default) or 0 (through the socket)",
+                                      shm));
+    }
+  } else {
+    dem_env.push_back("BEDSIM_SHARED_MEMORY=1");
+    fluid_env.push_back("BEDSIM_SHARED_MEMORY=1");
+  }
   hub_ = std::make_unique<wire::Hub>(endpoint, ch);
   // The children connect where the hub listens: a wildcard bind is reached through loopback.
   endpoint = hub_->endpoint();
@@ -928,6 +941,12 @@ void CoupledRun::write_run_json(const std::string& status, const std::string& me
                      last_dem_.at("frozen") > 0.5 ? "true" : "false", last_dem_["frozen_seconds"],
                      static_cast<long long>(last_dem_["thaws"]), last_dem_["lift_ratio"]);
   }
+  if (hub_) {
+    // How the messages travelled this sitting (docs/transport.md, "Shared memory").
+    const wire::TransferCounts c = hub_->counts();
+    j += fmt::format("  \"wire\": {{\"messages_shared_memory\": {}, \"messages_inline\": {}}},\n",
+                     c.sent_shared + c.received_shared, c.sent_inline + c.received_inline);
+  }
   j += fmt::format("  \"models_dem\": {},\n  \"models_fluid\": {},\n", json_string(p_.dem_report),
                    json_string(p_.fluid_report));
   j += fmt::format("  \"resolved_case\": {}\n}}\n", json_string(p_.text));
@@ -1167,15 +1186,11 @@ FromCut find_from(const std::string& from) {
   }
   f.state = ConductorState::from_text(read_text(f.cut / "conductor.state"),
                                       (f.cut / "conductor.state").string());
-  const std::string json = read_text(f.run / "run.json");
-  const std::string tag = "\"case_hash\": \"";
-  const std::size_t at = json.find(tag);
-  const std::size_t end = at == std::string::npos ? at : json.find('"', at + tag.size());
-  if (end == std::string::npos) {
+  f.hash = run_json_field(f.run.string(), "case_hash");
+  if (f.hash.empty()) {
     throw RunFailure(2, fmt::format("--from {}: {} has no case_hash", from,
                                     (f.run / "run.json").string()));
   }
-  f.hash = json.substr(at + tag.size(), end - at - tag.size());
   f.source = load_with_overrides((f.run / "case.resolved.toml").string(), {});
   return f;
 }
@@ -1276,6 +1291,19 @@ void write_file_atomically(const std::string& path, const std::string& text) {
 }
 
 std::string json_quoted(const std::string& s) { return json_string(s); }
+
+std::string run_json_field(const std::string& run_dir, const std::string& key) {
+  std::ifstream in(fs::path(run_dir) / "run.json");
+  const std::string tag = "\"" + key + "\": \"";
+  std::string line;
+  while (std::getline(in, line)) {
+    const std::size_t at = line.find(tag);
+    if (at == std::string::npos) continue;
+    const std::size_t end = line.find('"', at + tag.size());
+    if (end != std::string::npos) return line.substr(at + tag.size(), end - at - tag.size());
+  }
+  return {};
+}
 
 int run_command(const RunOptions& o) {
   if (const std::string problem = transport_problem(o.transport); !problem.empty()) {

@@ -78,6 +78,10 @@ CheckedCase check_case(const RunOptions& options);
 void write_file_atomically(const std::string& path, const std::string& text);
 /// `s` as a JSON string literal, quotes included.
 std::string json_quoted(const std::string& s);
+/// The value of a top-level string field of the run.json in `run_dir` ("status",
+/// "case_hash", ...), as bedsim writes it (no escapes in these values); empty if the file or
+/// the field is missing.
+std::string run_json_field(const std::string& run_dir, const std::string& key);
 
 /// `bedsim resume DIR`: continues from the latest checkpoint. [in] end_time: a later end time
 /// or < 0 for the case's; threads: 0 for the case's.

@@ -115,20 +115,6 @@ bool is_case_value(const toml::table& base, const std::vector<std::string>& sets
 std::atomic<int> g_signal{0};
 void on_sweep_signal(int sig) { g_signal = sig; }
 
-/// The run.json "status" of a point's directory, or empty.
-std::string point_status(const fs::path& dir) {
-  std::ifstream in(dir / "run.json");
-  std::string line;
-  const std::string tag = "\"status\": \"";
-  while (std::getline(in, line)) {
-    const std::size_t at = line.find(tag);
-    if (at == std::string::npos) continue;
-    const std::size_t end = line.find('"', at + tag.size());
-    if (end != std::string::npos) return line.substr(at + tag.size(), end - at - tag.size());
-  }
-  return {};
-}
-
 /// Runs argv as a child (ChildProcess: its own process group, so a Ctrl-C reaches the sweep,
 /// which passes it on once; told SIGTERM if the sweep dies) writing where the sweep writes.
 /// Returns its exit status (128 + signal if killed), or -1 if it could not start.
@@ -403,7 +389,7 @@ int sweep_command(const SweepOptions& o) {
   for (std::size_t u = 0; u < unique.size(); ++u) {
     const Point& p = points[unique[u]];
     const fs::path dir = out / p.dir;
-    const std::string status = point_status(dir);
+    const std::string status = run_json_field(dir.string(), "status");
     const std::string head = fmt::format("bedsim sweep: point {} of {}, {}", u + 1, unique.size(),
                                          p.dir == "base" ? "the case itself" : p.label);
     if (status == "done") {

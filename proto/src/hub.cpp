@@ -13,6 +13,7 @@
 #include "bedsim/wire/channel.hpp"
 #include "codec.hpp"
 #include "curve.hpp"
+#include "shared_memory.hpp"
 #include "zmq_socket.hpp"
 
 namespace bedsim::wire {
@@ -85,6 +86,9 @@ struct Hub::Impl {
   // termination returns every buffer still in flight; the monitor stops before its socket.
   ChannelOptions options;
   detail::SendBuffers buffers;
+  detail::ShmSender shm_out;
+  detail::ShmReader shm_in;
+  TransferCounts counts;
   // Joined after the context's termination has ended its thread (curve.hpp).
   std::unique_ptr<detail::ZapHandler> zap;
   detail::Context context;
@@ -102,6 +106,7 @@ struct Hub::Impl {
   struct PeerState {
     bool connected = false;
     int fd = -1;
+    bool shared = false;  // it sent through shared memory on this connection: answer so
   };
   std::array<PeerState, 4> peers{};  // indexed by pb::Role
   // Connections that closed, by descriptor, until a new connection reuses it: messages read
@@ -153,7 +158,8 @@ struct Hub::Impl {
   void on_message(pb::Role role, int fd) {
     Closed* dead = fd >= 0 ? find_closed(fd) : nullptr;
     if (dead == nullptr) {
-      state(role) = PeerState{true, fd};
+      const PeerState& was = state(role);
+      state(role) = PeerState{true, fd, was.connected && was.fd == fd && was.shared};
       return;
     }
     // The connection closed before this message was read: deliver the message, and report
@@ -175,15 +181,22 @@ struct Hub::Impl {
       detail::throw_zmq(ErrorKind::Io, "the hub received a routing id without a payload");
     }
     const int fd = payload.source_fd();
-    // The frames' concatenation is the message, joined straight into the caller's buffer.
-    if (payload.more()) {
+    const std::string id(routing_id.data(), routing_id.size());
+    const pb::Role role = role_from_name(id);
+    // The frames' concatenation is the message, joined straight into the caller's buffer; a
+    // descriptor's message is copied out of the peer's shared memory (the caller keeps it).
+    const bool via_shared = !payload.more() && is_peer_role(role) &&
+                            detail::is_shm_descriptor(payload.data(), payload.size());
+    if (via_shared) {
+      const detail::Bytes bytes = shm_in.open(payload.data(), payload.size(), role_name(role));
+      frame.bytes.assign(bytes.data, bytes.size);
+      shm_in.release(role_name(role));
+    } else if (payload.more()) {
       detail::receive_rest(router.get(), payload, extra, frame.bytes);
     } else {
       frame.bytes.assign(payload.data(), payload.size());
     }
     drain_events();  // so the bookkeeping is as recent as the message
-    const std::string id(routing_id.data(), routing_id.size());
-    const pb::Role role = role_from_name(id);
     if (!is_peer_role(role)) {
       throw WireError(ErrorKind::Protocol,
                       "a peer with routing id " + printable(id.data(), id.size()) + " sent " +
@@ -192,6 +205,8 @@ struct Hub::Impl {
                           "ZMQ_ROUTING_ID and that nothing else uses this endpoint");
     }
     on_message(role, fd);
+    if (via_shared) state(role).shared = true;
+    ++(via_shared ? counts.received_shared : counts.received_inline);
     frame.from = role;
     return true;
   }
@@ -248,7 +263,14 @@ struct Hub::Impl {
                           "that its process runs and connects to this endpoint");
     }
     detail::Outgoing body;
-    buffers.build(body, size, std::forward<Fill>(fill));
+    detail::ShmDescriptor descriptor{};
+    const bool via_shared = state(to).shared && shm_out.build(size, fill, descriptor);
+    if (via_shared) {
+      buffers.build(body, sizeof descriptor,
+                    [&descriptor](char* out) { std::memcpy(out, &descriptor, sizeof descriptor); });
+    } else {
+      buffers.build(body, size, std::forward<Fill>(fill));
+    }
     const std::size_t id_size = std::strlen(id);
     const auto deadline =
         std::chrono::steady_clock::now() + std::chrono::milliseconds(options.heartbeat_timeout_ms);
@@ -282,6 +304,7 @@ struct Hub::Impl {
     }
     detail::send_frames(router.get(), body, 0, frame_out,
                         [id] { return std::string("the hub cannot send to the ") + id + " peer"; });
+    ++(via_shared ? counts.sent_shared : counts.sent_inline);
   }
 };
 
@@ -321,6 +344,10 @@ void Hub::send(pb::Role to, pb::Envelope& envelope) {
   impl_->send_payload(to, size,
                       [&envelope, size](char* out) { detail::encode(envelope, out, size); });
   impl_->sequence = sequence;
+}
+
+TransferCounts Hub::counts() const {
+  return impl_->counts;
 }
 
 bool Hub::connected(pb::Role role) const {

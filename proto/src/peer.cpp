@@ -2,6 +2,7 @@
 // hub's ROUTER, with routing id role_name(role) (channel.hpp, docs/transport.md).
 #include <algorithm>
 #include <cerrno>
+#include <cstring>
 #include <string>
 
 #include <zmq.h>
@@ -9,6 +10,7 @@
 #include "bedsim/wire/channel.hpp"
 #include "codec.hpp"
 #include "curve.hpp"
+#include "shared_memory.hpp"
 #include "zmq_socket.hpp"
 
 namespace bedsim::wire {
@@ -27,6 +29,7 @@ struct Peer::Impl {
                                                role_name(role) +
                                                "': only those two connect to the hub");
     }
+    shared = detail::shared_memory_wanted(options.shared_memory);
     detail::configure(dealer, options);
     dealer.set(ZMQ_ROUTING_ID, std::string(role_name(role)), "ZMQ_ROUTING_ID");
     if (!options.curve.enabled()) options.curve = curve_from_environment();
@@ -42,6 +45,10 @@ struct Peer::Impl {
   pb::Role role;
   std::string endpoint;
   detail::SendBuffers buffers;
+  detail::ShmSender shm_out;
+  detail::ShmReader shm_in;
+  bool shared = false;
+  TransferCounts counts;
   detail::Context context;
   detail::Socket dealer;
   detail::Monitor monitor;
@@ -109,7 +116,15 @@ struct Peer::Impl {
                                            " peer cannot receive from " + endpoint);
     }
     const detail::Bytes bytes = detail::receive_rest(dealer.get(), in, extra, joined);
-    detail::parse_envelope(bytes.data, bytes.size, envelope);
+    if (detail::is_shm_descriptor(bytes.data, bytes.size)) {
+      const detail::Bytes shared_bytes = shm_in.open(bytes.data, bytes.size, "hub");
+      detail::parse_envelope(shared_bytes.data, shared_bytes.size, envelope);
+      shm_in.release("hub");
+      ++counts.received_shared;
+    } else {
+      detail::parse_envelope(bytes.data, bytes.size, envelope);
+      ++counts.received_inline;
+    }
     if (envelope.has_error()) {
       const pb::Error& error = envelope.error();
       throw WireError(ErrorKind::Remote, std::string("the ") + role_name(envelope.sender()) +
@@ -146,9 +161,16 @@ struct Peer::Impl {
     const std::uint64_t next = sequence + 1;
     detail::stamp(envelope, role, to, next);
     const std::size_t size = detail::encoded_size(envelope);
+    const auto encode = [&envelope, size](char* out) { detail::encode(envelope, out, size); };
     detail::Outgoing body;
-    buffers.build(body, size,
-                  [&envelope, size](char* out) { detail::encode(envelope, out, size); });
+    detail::ShmDescriptor descriptor{};
+    const bool via_shared = shared && shm_out.build(size, encode, descriptor);
+    if (via_shared) {
+      buffers.build(body, sizeof descriptor,
+                    [&descriptor](char* out) { std::memcpy(out, &descriptor, sizeof descriptor); });
+    } else {
+      buffers.build(body, size, encode);
+    }
     body.frame(0, frame_out);
     const int more = body.frames() > 1 ? ZMQ_SNDMORE : 0;
     const auto deadline =
@@ -175,6 +197,7 @@ struct Peer::Impl {
       return std::string("the ") + role_name(role) + " peer cannot send to " + endpoint;
     });
     sequence = next;
+    ++(via_shared ? counts.sent_shared : counts.sent_inline);
   }
 };
 
@@ -194,6 +217,14 @@ void Peer::send(pb::Envelope& envelope, pb::Role to) {
 
 void Peer::receive(pb::Envelope& envelope, std::chrono::milliseconds timeout) {
   impl_->receive(envelope, timeout);
+}
+
+bool Peer::shared_memory() const {
+  return impl_->shared;
+}
+
+TransferCounts Peer::counts() const {
+  return impl_->counts;
 }
 
 }  // namespace bedsim::wire

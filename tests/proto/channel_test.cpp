@@ -12,6 +12,7 @@
 #include <zmq.h>
 
 #include "bedsim/wire/message.hpp"
+#include "raw_socket.hpp"
 #include "wire_test_support.hpp"
 
 namespace bedsim::wire {
@@ -279,45 +280,12 @@ TEST_F(Channel, ErrorPayloadIsRemote) {
   EXPECT_NE(message.find("orchestrator"), std::string::npos) << message;
 }
 
-// Raw ZeroMQ sockets that play a misbehaving counterpart.
-class RawSocket {
- public:
-  explicit RawSocket(int type) : context_(zmq_ctx_new()), socket_(zmq_socket(context_, type)) {
-    int linger = 0;
-    zmq_setsockopt(socket_, ZMQ_LINGER, &linger, sizeof linger);
-  }
-  ~RawSocket() {
-    zmq_close(socket_);
-    zmq_ctx_term(context_);
-  }
-  RawSocket(const RawSocket&) = delete;
-  RawSocket& operator=(const RawSocket&) = delete;
-  void* get() { return socket_; }
-  void send(const std::string& bytes, bool more = false) {
-    ASSERT_GE(zmq_send(socket_, bytes.data(), bytes.size(), more ? ZMQ_SNDMORE : 0), 0);
-  }
-  std::string receive() {
-    zmq_msg_t m;
-    zmq_msg_init(&m);
-    int timeout = 5000;
-    zmq_setsockopt(socket_, ZMQ_RCVTIMEO, &timeout, sizeof timeout);
-    EXPECT_GE(zmq_msg_recv(&m, socket_, 0), 0);
-    std::string s(static_cast<const char*>(zmq_msg_data(&m)), zmq_msg_size(&m));
-    zmq_msg_close(&m);
-    return s;
-  }
-
- private:
-  void* context_;
-  void* socket_;
-};
-
 // Scenario: a DEALER with a foreign routing id reaches the hub: Protocol naming it; then a
 // "dem" sends a valid Hello split over three frames at arbitrary points, which the hub joins
 // (frames carry chunks of one message); the hub goes on serving a proper peer afterwards.
 TEST_F(Channel, ForeignPeerIsProtocolAndFramesAreJoined) {
   Hub hub(endpoint);
-  RawSocket stranger(ZMQ_DEALER);
+  testing::RawSocket stranger(ZMQ_DEALER);
   ASSERT_EQ(zmq_setsockopt(stranger.get(), ZMQ_ROUTING_ID, "xyz", 3), 0);
   ASSERT_EQ(zmq_connect(stranger.get(), endpoint.c_str()), 0);
   stranger.send("hello?");
@@ -329,7 +297,7 @@ TEST_F(Channel, ForeignPeerIsProtocolAndFramesAreJoined) {
   testing::stamp_header(hello, pb::ROLE_DEM, pb::ROLE_ORCHESTRATOR, 1);
   fill_hello(*hello.mutable_hello(), pb::ROLE_DEM, "raw", "case");
   const std::string bytes = testing::serialize(hello);
-  RawSocket chunked(ZMQ_DEALER);
+  testing::RawSocket chunked(ZMQ_DEALER);
   ASSERT_EQ(zmq_setsockopt(chunked.get(), ZMQ_ROUTING_ID, "dem", 3), 0);
   ASSERT_EQ(zmq_connect(chunked.get(), endpoint.c_str()), 0);
   chunked.send(bytes.substr(0, 3), true);
@@ -368,7 +336,7 @@ TEST_F(Channel, LargeMessageSpansFrames) {
 // garbage in two frames: Malformed, VersionMismatch, Malformed; then a valid message split
 // over two frames is received.
 TEST_F(Channel, PeerRefusesBadMessagesFromHub) {
-  RawSocket fake_hub(ZMQ_ROUTER);
+  testing::RawSocket fake_hub(ZMQ_ROUTER);
   ASSERT_EQ(zmq_bind(fake_hub.get(), endpoint.c_str()), 0);
   Peer dem(endpoint, pb::ROLE_DEM);
   send_hello(dem);

@@ -295,6 +295,29 @@ class TempDir {
   std::string path_;
 };
 
+/// A test parameter "ipc", "tcp", "ipc_shm" or "tcp_shm": the transport, and whether the
+/// peers send through shared memory. With shared memory, BEDSIM_SHARED_MEMORY=1 is set for the
+/// scope, so that this process's Peers and the processes it starts use it; the variable is
+/// removed again at the end.
+class TransportParam {
+ public:
+  explicit TransportParam(const std::string& param)
+      : transport_(param.substr(0, param.find('_'))), shared_(param.find("_shm") != std::string::npos) {
+    if (shared_) ::setenv("BEDSIM_SHARED_MEMORY", "1", 1);
+  }
+  ~TransportParam() {
+    if (shared_) ::unsetenv("BEDSIM_SHARED_MEMORY");
+  }
+  TransportParam(const TransportParam&) = delete;
+  TransportParam& operator=(const TransportParam&) = delete;
+  const std::string& transport() const { return transport_; }
+  bool shared() const { return shared_; }
+
+ private:
+  std::string transport_;
+  bool shared_;
+};
+
 /// Serializes an envelope the way a sender does.
 inline std::string serialize(const pb::Envelope& envelope) {
   std::string bytes;

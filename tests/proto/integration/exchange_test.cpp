@@ -57,7 +57,8 @@ class Exchange : public ::testing::TestWithParam<std::string> {};
 // fluid's sequence numbers running 2, 3, ... after its Hello. Then STOP, Ack, exit 0.
 TEST_P(Exchange, ThousandStepsBothDirectionsExact) {
   testing::TempDir dir;
-  Hub hub(bind_endpoint(GetParam(), dir));
+  const testing::TransportParam param(GetParam());
+  Hub hub(bind_endpoint(param.transport(), dir));
   testing::Child fluid({testing::peer_program(), "--mode", "echo", "--role", "fluid", "--endpoint",
                         hub.endpoint(), "--case-hash", "case-x"});
   ASSERT_EQ(receive_hello(hub, "case-x"), pb::ROLE_FLUID);
@@ -84,17 +85,29 @@ TEST_P(Exchange, ThousandStepsBothDirectionsExact) {
   parse_envelope(hub.receive(kPatience).bytes, in);
   EXPECT_TRUE(in.has_ack());
   EXPECT_EQ(fluid.wait(kPatience), 0);
+  // Through shared memory: every message both ways (Hello, 1000 steps, Ack; the hub's Hello,
+  // 1000 steps, STOP), each read before the next was sent, so none had to go inline.
+  const TransferCounts counts = hub.counts();
+  const std::uint64_t shared = param.shared() ? 1002 : 0;
+  EXPECT_EQ(counts.received_shared, shared);
+  EXPECT_EQ(counts.sent_shared, shared);
+  EXPECT_EQ(counts.received_inline, 1002 - shared);
+  EXPECT_EQ(counts.sent_inline, 1002 - shared);
 }
 
-INSTANTIATE_TEST_SUITE_P(Transports, Exchange, ::testing::Values("ipc", "tcp"),
+// With "_shm" the peer process sends through shared memory, and the hub answers the same way.
+INSTANTIATE_TEST_SUITE_P(Transports, Exchange, ::testing::Values("ipc", "tcp", "ipc_shm", "tcp_shm"),
                          [](const auto& param_info) { return param_info.param; });
 
 // Scenario: three processes: a driving DEM and an echoing fluid connect to the hub, which
 // forwards every step between them as bytes and records each message. The DEM checks all
 // 300 answers bit for bit itself (exit 0 only if all matched); the recording read back holds
 // exactly the bytes the hub forwarded, in order.
-TEST(Forward, DemAndFluidThroughHubRecordedAsBytes) {
+class Forward : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(Forward, DemAndFluidThroughHubRecordedAsBytes) {
   testing::TempDir dir;
+  const testing::TransportParam param(GetParam());
   Hub hub(ipc_endpoint(dir.path(), "hub"));
   const std::vector<std::string> common = {"--endpoint", hub.endpoint(), "--case-hash", "c"};
   std::vector<std::string> dem_args = {
@@ -137,6 +150,8 @@ TEST(Forward, DemAndFluidThroughHubRecordedAsBytes) {
     recorder.flush();
   }
   EXPECT_EQ(forwarded.size(), 600u);
+  // Both Hellos, the 600 steps and the DEM's "done" came through shared memory (or none did).
+  EXPECT_EQ(hub.counts().received_shared, param.shared() ? 603u : 0u);
   stop(hub, pb::ROLE_DEM);
   stop(hub, pb::ROLE_FLUID);
   // Each peer answers STOP with an Ack and exits; the first to exit may be reported gone
@@ -169,6 +184,11 @@ TEST(Forward, DemAndFluidThroughHubRecordedAsBytes) {
   }
   EXPECT_EQ(i, forwarded.size());
 }
+
+// "ipc_shm": both peer processes send through shared memory; the hub copies each step out of
+// the sender's memory and into its own for the receiver.
+INSTANTIATE_TEST_SUITE_P(Transports, Forward, ::testing::Values("ipc", "ipc_shm"),
+                         [](const auto& param_info) { return param_info.param; });
 
 }  // namespace
 }  // namespace bedsim::wire

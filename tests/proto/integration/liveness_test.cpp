@@ -78,8 +78,10 @@ Loss receive_until_loss(Receive&& receive) {
 
 // Hub side: an echoing fluid peer, ten steps, then `sig` to the peer right after step 11 is
 // sent; receives until PeerGone (accepting the one answer that may have left in time).
-Loss hub_survives(const std::string& transport, int sig) {
+Loss hub_survives(const std::string& param, int sig) {
   testing::TempDir dir;
+  const testing::TransportParam transport_param(param);
+  const std::string& transport = transport_param.transport();
   Hub hub(transport == "ipc" ? ipc_endpoint(dir.path(), "hub") : tcp_endpoint(),
           short_heartbeats());
   testing::Child fluid(concat(
@@ -110,8 +112,10 @@ Loss hub_survives(const std::string& transport, int sig) {
 
 // Peer side: a byte-echoing hub process, ten round trips, then `sig` to the hub; the peer
 // receives until PeerGone.
-Loss peer_survives(const std::string& transport, int sig) {
+Loss peer_survives(const std::string& param, int sig) {
   testing::TempDir dir;
+  const testing::TransportParam transport_param(param);
+  const std::string& transport = transport_param.transport();
   std::vector<std::string> args = {testing::peer_program(), "--mode", "hub"};
   if (transport == "ipc") args = concat(args, {"--endpoint", ipc_endpoint(dir.path(), "hub")});
   testing::Child hub(concat(args, heartbeat_args()), true);
@@ -180,7 +184,9 @@ TEST_P(Liveness, StoppedHubReportedToPeerByHeartbeat) {
   std::printf("stopped hub reported after %ld ms\n", loss.after_ms);
 }
 
-INSTANTIATE_TEST_SUITE_P(Transports, Liveness, ::testing::Values("ipc", "tcp"),
+// With "_shm" the peers send through shared memory: a process that dies holding (or mapping)
+// a region is reported the same way.
+INSTANTIATE_TEST_SUITE_P(Transports, Liveness, ::testing::Values("ipc", "tcp", "ipc_shm", "tcp_shm"),
                          [](const auto& param_info) { return param_info.param; });
 
 }  // namespace

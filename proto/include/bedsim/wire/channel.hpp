@@ -11,6 +11,7 @@
 
 #include <chrono>
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -39,6 +40,21 @@ struct ChannelOptions {
   /// None by default. A hub that binds beyond loopback requires it; a Peer left without it
   /// takes it from the environment (curve_from_environment).
   CurveSettings curve;
+  /// A Peer's messages go through shared memory instead of the socket (only a 64-byte
+  /// descriptor crosses it), and the hub answers such a peer the same way: for processes on
+  /// one host, whatever the endpoint. Off by default; BEDSIM_SHARED_MEMORY=1 in a Peer's
+  /// environment turns it on (bedsim sets it for the processes it starts). A Hub reads both
+  /// kinds always and needs no option. docs/transport.md, "Shared memory".
+  bool shared_memory = false;
+};
+
+/// How many messages an end sent and received through shared memory and inline (through the
+/// socket), since it was made.
+struct TransferCounts {
+  std::uint64_t sent_shared = 0;
+  std::uint64_t sent_inline = 0;
+  std::uint64_t received_shared = 0;
+  std::uint64_t received_inline = 0;
 };
 
 /// A fresh CURVE key pair (zmq_curve_keypair). Throws Io if libzmq was built without CURVE.
@@ -115,6 +131,9 @@ class Hub {
   /// True once the peer has sent at least one message and has not disconnected since.
   bool connected(pb::Role role) const;
 
+  /// Messages through shared memory and inline so far (all peers together).
+  TransferCounts counts() const;
+
   /// The connections refused by CURVE authentication so far, one line each (the address and
   /// the public key offered, or the mechanism): for the hub's owner to report.
   std::vector<std::string> refused() const;
@@ -146,6 +165,12 @@ class Peer {
   /// that do not parse), VersionMismatch (another protocol version) or Remote (an Error
   /// payload, with its code and message).
   void receive(pb::Envelope& envelope, std::chrono::milliseconds timeout);
+
+  /// True if this peer sends through shared memory (ChannelOptions::shared_memory or
+  /// BEDSIM_SHARED_MEMORY=1).
+  bool shared_memory() const;
+  /// Messages through shared memory and inline so far.
+  TransferCounts counts() const;
 
  private:
   struct Impl;
