@@ -52,10 +52,13 @@ const std::string& run_dir() {
   }();
   return dir;
 }
+// Keeps its own copy of the path, taken at start-up: with run_dir()'s static made later (at
+// the first benchmark), that static would be destroyed first and the directory left behind.
 struct RunDirCleanup {
+  std::string path = run_dir();
   ~RunDirCleanup() {
     std::error_code ignored;
-    std::filesystem::remove_all(run_dir(), ignored);
+    std::filesystem::remove_all(path, ignored);
   }
 } cleanup;
 
@@ -340,9 +343,9 @@ void BM_StepSmall(benchmark::State& state) {
 void BM_Forward(benchmark::State& state) {
   const int transport = static_cast<int>(state.range(0));
   const auto cells = static_cast<std::size_t>(state.range(1));
-  bedsim::bench::ForwardingTopology wire(endpoint(transport), "wire_bench",
-                                         [](pb::Envelope& in) -> pb::Envelope& { return in; },
-                                         peer_options(state, 2));
+  bedsim::bench::ForwardingTopology wire(
+      endpoint(transport), "wire_bench", [](pb::Envelope& in) -> pb::Envelope& { return in; },
+      peer_options(state, 2));
   pb::Envelope out, in;
   fill_step(out, cells);
   time_round_trips(state, wire.dem(), out, in, pb::ROLE_FLUID);
@@ -372,11 +375,21 @@ BENCHMARK(BM_Decode)->Apply(cells_args)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_DecodeFresh)->Apply(cells_args)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Floor8)->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_StepSmall)
-    ->Args({0, 0})->Args({1, 0})->Args({0, 1})->Args({1, 1})
-    ->UseRealTime()->Unit(benchmark::kMicrosecond);
+    ->Args({0, 0})
+    ->Args({1, 0})
+    ->Args({0, 1})
+    ->Args({1, 1})
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RawZmqStep)->Apply(transport_cells_args)->UseRealTime()->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Step)->Apply(transport_cells_shared_args)->UseRealTime()->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Forward)->Apply(transport_cells_shared_args)->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Step)
+    ->Apply(transport_cells_shared_args)
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Forward)
+    ->Apply(transport_cells_shared_args)
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

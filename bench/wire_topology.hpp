@@ -17,10 +17,10 @@ namespace bedsim::bench {
 
 namespace pb = wire::pb;
 
-/// A Hub at `endpoint` with a connected DEM and fluid Peer (both with `peer_options`). The hub thread forwards every frame
-/// to the other peer; the fluid thread answers every envelope `in` it receives by sending
-/// `answer(in)` to the DEM (in itself, or an envelope of the caller's). Stops and joins both
-/// threads on destruction.
+/// A Hub at `endpoint` with a connected DEM and fluid Peer (both with `peer_options`). The hub
+/// thread forwards every frame to the other peer; the fluid thread answers every envelope `in` it
+/// receives by sending `answer(in)` to the DEM (in itself, or an envelope of the caller's). Stops
+/// and joins both threads on destruction.
 class ForwardingTopology {
  public:
   using Answer = std::function<pb::Envelope&(pb::Envelope& in)>;

@@ -604,6 +604,15 @@ void CoupledRun::start_children() {
     dem_env.push_back("BEDSIM_SHARED_MEMORY=1");
     fluid_env.push_back("BEDSIM_SHARED_MEMORY=1");
   }
+  // The DEM's OpenMP threads sleep while they wait (for the gas, or for each other) instead
+  // of spinning: a spinning thread takes the core that the gas solver, the hub or any other
+  // work on the machine needs. Measured in docs/performance.md ("OpenMP threads that wait"):
+  // the fixed bed's frozen phase 2.3x faster beside other work, within 8 % when alone. A
+  // user's own OMP_WAIT_POLICY or GOMP_SPINCOUNT is inherited instead.
+  if (std::getenv("OMP_WAIT_POLICY") == nullptr && std::getenv("GOMP_SPINCOUNT") == nullptr) {
+    dem_env.push_back("OMP_WAIT_POLICY=passive");
+    fluid_env.push_back("OMP_WAIT_POLICY=passive");
+  }
   hub_ = std::make_unique<wire::Hub>(endpoint, ch);
   // The children connect where the hub listens: a wildcard bind is reached through loopback.
   endpoint = hub_->endpoint();

@@ -5,9 +5,8 @@
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
-#include <string>
-
 #include <fcntl.h>
+#include <string>
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -61,8 +60,8 @@ ShmSender::Region* ShmSender::acquire(std::size_t size) {
   Region* free_region = nullptr;
   for (Region& r : regions_) {
     // Free: never used, or its last message read (the receiver stored its generation).
-    const bool free = r.fd < 0 || __atomic_load_n(consumed_word(r.base), __ATOMIC_ACQUIRE) ==
-                                      r.generation;
+    const bool free =
+        r.fd < 0 || __atomic_load_n(consumed_word(r.base), __ATOMIC_ACQUIRE) == r.generation;
     if (!free) continue;
     if (r.fd >= 0 && r.length >= needed) return &r;
     if (free_region == nullptr) free_region = &r;
@@ -81,7 +80,8 @@ void ShmSender::grow(Region& r, std::size_t length) {
     r.fd = ::memfd_create(kRegionName, MFD_CLOEXEC);
     if (r.fd < 0) throw_errno(ErrorKind::Io, "cannot create a shared-memory region (memfd_create)");
     struct stat info {};
-    if (::fstat(r.fd, &info) != 0) throw_errno(ErrorKind::Io, "cannot fstat a shared-memory region");
+    if (::fstat(r.fd, &info) != 0)
+      throw_errno(ErrorKind::Io, "cannot fstat a shared-memory region");
     r.inode = static_cast<std::uint64_t>(info.st_ino);
   }
   // Grows only: a receiver's older, shorter mapping stays valid.
@@ -91,8 +91,8 @@ void ShmSender::grow(Region& r, std::size_t length) {
   }
   void* base = ::mmap(nullptr, length, PROT_READ | PROT_WRITE, MAP_SHARED, r.fd, 0);
   if (base == MAP_FAILED) {
-    throw_errno(ErrorKind::Io, "cannot map a shared-memory region of " + std::to_string(length) +
-                                   " bytes");
+    throw_errno(ErrorKind::Io,
+                "cannot map a shared-memory region of " + std::to_string(length) + " bytes");
   }
   if (r.base != nullptr) ::munmap(r.base, r.length);
   r.base = static_cast<char*>(base);
@@ -139,7 +139,8 @@ ShmReader::Mapping& ShmReader::map(const ShmDescriptor& d, const std::string& wh
                                               "), which is not a bedsim region");
   }
   const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
-  if (fd < 0) throw_errno(ErrorKind::Io, "cannot open the " + who + "'s shared-memory region " + path);
+  if (fd < 0)
+    throw_errno(ErrorKind::Io, "cannot open the " + who + "'s shared-memory region " + path);
   struct stat info {};
   const bool stat_ok = ::fstat(fd, &info) == 0;
   if (!stat_ok || static_cast<std::uint64_t>(info.st_ino) != d.inode ||
@@ -160,9 +161,8 @@ ShmReader::Mapping& ShmReader::map(const ShmDescriptor& d, const std::string& wh
                                    std::to_string(d.length) + " bytes)");
   }
   // The same region mapped shorter before (it grew), or the least recently used one: replaced.
-  auto old = std::find_if(mappings_.begin(), mappings_.end(), [&d](const Mapping& m) {
-    return m.pid == d.pid && m.fd == d.fd;
-  });
+  auto old = std::find_if(mappings_.begin(), mappings_.end(),
+                          [&d](const Mapping& m) { return m.pid == d.pid && m.fd == d.fd; });
   if (old == mappings_.end() && mappings_.size() >= kMappings) {
     old = std::min_element(mappings_.begin(), mappings_.end(),
                            [](const Mapping& a, const Mapping& b) { return a.used < b.used; });
@@ -173,7 +173,8 @@ ShmReader::Mapping& ShmReader::map(const ShmDescriptor& d, const std::string& wh
   } else {
     ::munmap(old->base, old->length);
   }
-  *old = Mapping{d.pid, d.fd, d.inode, static_cast<std::size_t>(d.length), static_cast<char*>(base), 0};
+  *old = Mapping{d.pid, d.fd, d.inode, static_cast<std::size_t>(d.length), static_cast<char*>(base),
+                 0};
   return *old;
 }
 

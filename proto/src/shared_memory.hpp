@@ -20,9 +20,8 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
-#include <vector>
-
 #include <sys/types.h>
+#include <vector>
 
 #include "zmq_socket.hpp"
 
@@ -32,13 +31,13 @@ namespace bedsim::wire::detail {
 /// first byte is 0, which no serialized envelope starts with (a Protobuf field number 0 is
 /// invalid), so a receiver tells the two apart by the frame alone.
 struct ShmDescriptor {
-  char magic[8];                 ///< kShmMagic
-  std::uint64_t pid;             ///< the sender's process id
-  std::uint64_t fd;              ///< the region's file descriptor in the sender
-  std::uint64_t inode;           ///< the region's inode (a reused descriptor number is caught)
-  std::uint64_t length;          ///< the region's length in bytes, header included
-  std::uint64_t generation;      ///< the message's generation in that region
-  std::uint64_t size;            ///< the message's bytes, after the header
+  char magic[8];             ///< kShmMagic
+  std::uint64_t pid;         ///< the sender's process id
+  std::uint64_t fd;          ///< the region's file descriptor in the sender
+  std::uint64_t inode;       ///< the region's inode (a reused descriptor number is caught)
+  std::uint64_t length;      ///< the region's length in bytes, header included
+  std::uint64_t generation;  ///< the message's generation in that region
+  std::uint64_t size;        ///< the message's bytes, after the header
   std::uint64_t reserved;
 };
 static_assert(sizeof(ShmDescriptor) == 64, "the descriptor frame is 64 bytes");

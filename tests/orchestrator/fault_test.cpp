@@ -3,6 +3,7 @@
 // (bedsim, bedsim-dem, bedsim-fluid) over the real wire; every interrupted run is resumed and
 // compared byte for byte with one uninterrupted run of the same case. bench/fault-loop repeats
 // the kill and stop faults at random moments (24 trials, docs/reliability.md).
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <functional>
@@ -15,6 +16,7 @@
 
 #include <gtest/gtest.h>
 
+#include "support/csv.hpp"
 #include "support/process_runner.hpp"
 
 namespace bedsim::test {
@@ -316,6 +318,45 @@ TEST_F(Faults, TornCheckpointIsDetectedOnResume) {
     EXPECT_TRUE(contains(r.output, t.says)) << t.file << ": " << r.output;
     EXPECT_EQ(read_file(run / "series.csv"), series) << t.file;
   }
+}
+
+// Scenario: bedsim starts its children with BEDSIM_SHARED_MEMORY=1 and OMP_WAIT_POLICY=passive
+// (read from their /proc/PID/environ mid-run), and the run's messages go through shared
+// memory (run.json "wire": over 1000, at most 1 % inline). The same run with the user's
+// BEDSIM_SHARED_MEMORY=0 and OMP_WAIT_POLICY=active, which the children inherit instead,
+// sends every message through the socket and gives byte-identical results: neither the
+// transport nor the wait policy changes a number.
+TEST_F(Faults, ChildrenShareMemoryAndSleepWhileWaitingAndNeitherChangesTheResults) {
+  TempDir tmp;
+  BackgroundRun run(tmp.path() / "run");
+  const pid_t dem = run.after_first_checkpoint("bedsim-dem", std::chrono::milliseconds(0));
+  const pid_t fluid = run.pid_of("bedsim-fluid");
+  ASSERT_GT(dem, 0);
+  ASSERT_GT(fluid, 0);
+  for (const pid_t pid : {dem, fluid}) {
+    std::string environ = read_file("/proc/" + std::to_string(pid) + "/environ");
+    std::replace(environ.begin(), environ.end(), '\0', '\n');
+    EXPECT_TRUE(contains(environ, "\nBEDSIM_SHARED_MEMORY=1\n")) << pid << ":\n" << environ;
+    EXPECT_TRUE(contains(environ, "\nOMP_WAIT_POLICY=passive\n")) << pid << ":\n" << environ;
+  }
+  const ProcessResult done = run.finish();
+  ASSERT_EQ(done.exit_code, 0) << done.output;
+  const std::string json = read_file(run.out / "run.json");
+  // Inline only when a reader left four messages unread (none seen: the demo sent 12,149).
+  const double shared = json_number(json, "messages_shared_memory");
+  EXPECT_GT(shared, 1000.0) << json.substr(0, 2000);
+  EXPECT_LE(json_number(json, "messages_inline"), 0.01 * shared);
+
+  std::vector<std::string> argv = {"env", "BEDSIM_SHARED_MEMORY=0", "OMP_WAIT_POLICY=active"};
+  const std::vector<std::string> rest = run_argv(tmp.path() / "socket");
+  argv.insert(argv.end(), rest.begin(), rest.end());
+  const ProcessResult socket = run_process(argv, 300);
+  ASSERT_EQ(socket.exit_code, 0) << socket.output;
+  const std::string socket_json = read_file(tmp.path() / "socket" / "run.json");
+  EXPECT_EQ(json_number(socket_json, "messages_shared_memory"), 0.0);
+  EXPECT_GT(json_number(socket_json, "messages_inline"), 1000.0);
+  expect_same_results(tmp.path() / "socket");
+  expect_same_results(run.out);
 }
 
 }  // namespace

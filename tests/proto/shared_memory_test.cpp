@@ -6,10 +6,9 @@
 #include <chrono>
 #include <cstdint>
 #include <cstring>
+#include <fcntl.h>
 #include <stdlib.h>
 #include <string>
-
-#include <fcntl.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
@@ -89,7 +88,8 @@ TEST_P(SharedMemory, StepsBothWaysExactThroughSharedMemory) {
 
   testing::Random rng(5);
   pb::Envelope out, in, back;
-  for (std::size_t cells : {std::size_t{0}, std::size_t{1}, std::size_t{1000}, std::size_t{100000}}) {
+  for (std::size_t cells :
+       {std::size_t{0}, std::size_t{1}, std::size_t{1000}, std::size_t{100000}}) {
     const testing::StepToFluid step = testing::StepToFluid::random(rng, cells, true);
     step.fill(*out.mutable_particle_to_fluid());
     dem.send(out, pb::ROLE_FLUID);

@@ -302,7 +302,8 @@ class TempDir {
 class TransportParam {
  public:
   explicit TransportParam(const std::string& param)
-      : transport_(param.substr(0, param.find('_'))), shared_(param.find("_shm") != std::string::npos) {
+      : transport_(param.substr(0, param.find('_'))),
+        shared_(param.find("_shm") != std::string::npos) {
     if (shared_) ::setenv("BEDSIM_SHARED_MEMORY", "1", 1);
   }
   ~TransportParam() {

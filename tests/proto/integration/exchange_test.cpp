@@ -96,7 +96,8 @@ TEST_P(Exchange, ThousandStepsBothDirectionsExact) {
 }
 
 // With "_shm" the peer process sends through shared memory, and the hub answers the same way.
-INSTANTIATE_TEST_SUITE_P(Transports, Exchange, ::testing::Values("ipc", "tcp", "ipc_shm", "tcp_shm"),
+INSTANTIATE_TEST_SUITE_P(Transports, Exchange,
+                         ::testing::Values("ipc", "tcp", "ipc_shm", "tcp_shm"),
                          [](const auto& param_info) { return param_info.param; });
 
 // Scenario: three processes: a driving DEM and an echoing fluid connect to the hub, which

@@ -186,7 +186,8 @@ TEST_P(Liveness, StoppedHubReportedToPeerByHeartbeat) {
 
 // With "_shm" the peers send through shared memory: a process that dies holding (or mapping)
 // a region is reported the same way.
-INSTANTIATE_TEST_SUITE_P(Transports, Liveness, ::testing::Values("ipc", "tcp", "ipc_shm", "tcp_shm"),
+INSTANTIATE_TEST_SUITE_P(Transports, Liveness,
+                         ::testing::Values("ipc", "tcp", "ipc_shm", "tcp_shm"),
                          [](const auto& param_info) { return param_info.param; });
 
 }  // namespace

@@ -25,7 +25,7 @@ namespace bedsim::wire {
 /// secret key of a public key the other end knows). Keys are Z85 text, 40 characters.
 /// docs/transport.md, "Security".
 struct CurveSettings {
-  std::string public_key;               ///< this socket's key pair
+  std::string public_key;  ///< this socket's key pair
   std::string secret_key;
   std::string server_key;               ///< a peer's: the hub's public key
   std::vector<std::string> authorized;  ///< the hub's: the peers' public keys it lets in
