@@ -593,14 +593,9 @@ void CoupledRun::start_children() {
     fluid_env = {server, "BEDSIM_CURVE_KEY=" + (k / "fluid.key").string()};
   }
   // The children run on this host: their messages go through shared memory (docs/transport.md)
-  // unless the user's BEDSIM_SHARED_MEMORY=0, which they inherit, says otherwise.
-  if (const char* shm = std::getenv("BEDSIM_SHARED_MEMORY")) {
-    if (std::strcmp(shm, "0") != 0 && std::strcmp(shm, "1") != 0) {
-      throw RunFailure(2, fmt::format("BEDSIM_SHARED_MEMORY is '{}': expected 1 (messages through "
-                                      "shared memory, the default) or 0 (through the socket)",
-                                      shm));
-    }
-  } else {
+  // unless the user's BEDSIM_SHARED_MEMORY=0, which they inherit, says otherwise (another
+  // value was refused by transport_problem before anything was written).
+  if (std::getenv("BEDSIM_SHARED_MEMORY") == nullptr) {  // a value 1 or 0 is inherited
     dem_env.push_back("BEDSIM_SHARED_MEMORY=1");
     fluid_env.push_back("BEDSIM_SHARED_MEMORY=1");
   }
@@ -1099,6 +1094,11 @@ int check_command(const RunOptions& o) {
 }
 
 std::string transport_problem(const Transport& t) {
+  try {
+    wire::shared_memory_from_environment();  // the children inherit it: 1, 0 or unset
+  } catch (const wire::WireError& e) {
+    return e.what();
+  }
   if (!t.bind.empty() && t.bind.rfind("tcp://", 0) != 0 && t.bind.rfind("ipc://", 0) != 0) {
     return fmt::format("--bind {}: expected tcp://ADDRESS:PORT (PORT 0 or * for any free port) "
                        "or ipc://PATH",

@@ -29,7 +29,7 @@ struct Peer::Impl {
                                                role_name(role) +
                                                "': only those two connect to the hub");
     }
-    shared = detail::shared_memory_wanted(options.shared_memory);
+    shared = options.shared_memory || shared_memory_from_environment();
     detail::configure(dealer, options);
     dealer.set(ZMQ_ROUTING_ID, std::string(role_name(role)), "ZMQ_ROUTING_ID");
     if (!options.curve.enabled()) options.curve = curve_from_environment();

@@ -36,16 +36,6 @@ bool is_shm_descriptor(const char* data, std::size_t size) {
   return size == sizeof(ShmDescriptor) && std::memcmp(data, kShmMagic, sizeof kShmMagic) == 0;
 }
 
-bool shared_memory_wanted(bool option) {
-  if (option) return true;
-  const char* value = std::getenv("BEDSIM_SHARED_MEMORY");
-  if (value == nullptr || std::strcmp(value, "0") == 0 || *value == '\0') return false;
-  if (std::strcmp(value, "1") == 0) return true;
-  throw WireError(ErrorKind::Io, std::string("BEDSIM_SHARED_MEMORY is '") + value +
-                                     "': expected 1 (messages through shared memory, for "
-                                     "processes on one host) or 0 (through the socket)");
-}
-
 // ---------------------------------------------------------------------------------------------
 
 ShmSender::~ShmSender() {
@@ -216,3 +206,16 @@ void ShmReader::release(const std::string& who) {
 }
 
 }  // namespace bedsim::wire::detail
+
+namespace bedsim::wire {
+
+bool shared_memory_from_environment() {
+  const char* value = std::getenv("BEDSIM_SHARED_MEMORY");
+  if (value == nullptr || *value == '\0' || std::strcmp(value, "0") == 0) return false;
+  if (std::strcmp(value, "1") == 0) return true;
+  throw WireError(ErrorKind::Io, std::string("BEDSIM_SHARED_MEMORY is '") + value +
+                                     "': expected 1 (messages through shared memory, for "
+                                     "processes on one host) or 0 (through the socket)");
+}
+
+}  // namespace bedsim::wire

@@ -49,11 +49,6 @@ inline constexpr std::size_t kShmHeader = 64;
 /// True if a received frame is a descriptor rather than a serialized envelope.
 bool is_shm_descriptor(const char* data, std::size_t size);
 
-/// True if messages may go through shared memory: the option, or BEDSIM_SHARED_MEMORY=1 in
-/// the environment (bedsim sets it for the processes it starts on this host). Throws Io for
-/// another value of the variable.
-bool shared_memory_wanted(bool option);
-
 /// A sender's regions. Not thread-safe (each Hub and Peer has its own, used by its owner).
 class ShmSender {
  public:

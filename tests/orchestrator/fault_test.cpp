@@ -325,7 +325,8 @@ TEST_F(Faults, TornCheckpointIsDetectedOnResume) {
 // memory (run.json "wire": over 1000, at most 1 % inline). The same run with the user's
 // BEDSIM_SHARED_MEMORY=0 and OMP_WAIT_POLICY=active, which the children inherit instead,
 // sends every message through the socket and gives byte-identical results: neither the
-// transport nor the wait policy changes a number.
+// transport nor the wait policy changes a number. BEDSIM_SHARED_MEMORY=yes is refused (exit 2)
+// before anything is written.
 TEST_F(Faults, ChildrenShareMemoryAndSleepWhileWaitingAndNeitherChangesTheResults) {
   TempDir tmp;
   BackgroundRun run(tmp.path() / "run");
@@ -357,6 +358,15 @@ TEST_F(Faults, ChildrenShareMemoryAndSleepWhileWaitingAndNeitherChangesTheResult
   EXPECT_GT(json_number(socket_json, "messages_inline"), 1000.0);
   expect_same_results(tmp.path() / "socket");
   expect_same_results(run.out);
+
+  // Another value is refused before anything is written, naming the variable and its values.
+  std::vector<std::string> refused = {"env", "BEDSIM_SHARED_MEMORY=yes"};
+  const std::vector<std::string> args = run_argv(tmp.path() / "refused");
+  refused.insert(refused.end(), args.begin(), args.end());
+  const ProcessResult r = run_process(refused, 60);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_TRUE(contains(r.output, "BEDSIM_SHARED_MEMORY is 'yes': expected 1")) << r.output;
+  EXPECT_FALSE(fs::exists(tmp.path() / "refused"));
 }
 
 }  // namespace

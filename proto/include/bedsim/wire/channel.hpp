@@ -78,6 +78,10 @@ CurveKeyPair read_curve_key_file(const std::string& path, bool need_secret);
 /// Throws Io for one without the other or an unreadable file.
 CurveSettings curve_from_environment();
 
+/// BEDSIM_SHARED_MEMORY from the environment: true for 1, false for 0, empty or unset. Throws
+/// Io naming the variable and its two values for anything else.
+bool shared_memory_from_environment();
+
 /// True for a tcp endpoint whose address is not a loopback one (127.0.0.0/8, ::1, localhost):
 /// "*" and 0.0.0.0 listen on every interface. ipc and inproc endpoints never leave the host.
 bool reaches_beyond_loopback(const std::string& endpoint);
