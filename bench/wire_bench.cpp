@@ -7,8 +7,11 @@
 //   RawZmq            the same number of bytes bounced over a bare DEALER/ROUTER pair
 //   Floor8            an 8-byte bare DEALER/ROUTER round trip
 //   Step              the wire's round trip: the Peer (this thread) encodes and sends, the Hub
-//                     (a thread) receives, decodes, re-encodes and sends back, the Peer
+//                     (a thread) receives and decodes (Hub::receive into an envelope:
+//                     from shared memory in place), re-encodes and sends back, the Peer
 //                     receives and decodes: twice encode + send + receive + decode
+//   StepView          Step with the peer reading the answer's arrays where they lie
+//                     (EnvelopeView), optionally with check_arrays (a read of every value)
 //   Forward           the real topology: DEM Peer -> Hub (forwards bytes) -> fluid Peer
 //                     (decodes, re-encodes) -> Hub -> DEM Peer: the hub's extra hop
 // Step, StepSmall and Forward run with the messages through the socket (shared:0) and
@@ -33,6 +36,7 @@
 
 #include "bedsim/wire/channel.hpp"
 #include "bedsim/wire/message.hpp"
+#include "bedsim/wire/view.hpp"
 #include "wire_topology.hpp"
 
 namespace {
@@ -249,34 +253,36 @@ void BM_RawZmqStep(benchmark::State& state) {
 
 // The hub's side of Step: receive, decode, re-encode, send back, until told to stop.
 void hub_echo(Hub& hub, std::atomic<bool>& stop) {
-  Frame frame;
   pb::Envelope e;
   while (!stop.load()) {
+    pb::Role from = pb::ROLE_UNSPECIFIED;
     try {
-      hub.receive(frame, milliseconds(100));
+      from = hub.receive(e, milliseconds(100));
     } catch (const WireError& error) {
       if (error.kind() == ErrorKind::Timeout) continue;
       throw;
     }
-    parse_envelope(frame.bytes, e);
-    hub.send(frame.from, e);
+    hub.send(from, e);
   }
 }
 
-// The timed loop shared by the wire's round trips: `dem` sends `out` to `to` and receives the
-// answer into `in`; three untimed round trips first, so that every buffer has its size.
-void time_round_trips(benchmark::State& state, Peer& dem, pb::Envelope& out, pb::Envelope& in,
-                      pb::Role to) {
-  for (int warm_up = 0; warm_up < 3; ++warm_up) {
-    dem.send(out, to);
-    dem.receive(in, kDeadline);
-  }
+// The timed loop shared by the wire's round trips, `round_trip()` each; three untimed round
+// trips first, so that every buffer has its size.
+template <typename RoundTrip>
+void time_round_trips(benchmark::State& state, RoundTrip&& round_trip) {
+  for (int warm_up = 0; warm_up < 3; ++warm_up) round_trip();
   const long faults = page_faults();
-  for (auto _ : state) {
+  for (auto _ : state) round_trip();
+  report_faults(state, faults);
+}
+
+// `dem` sends `out` to `to` and receives the answer into `in` (an envelope or a view).
+template <typename In>
+void time_round_trips(benchmark::State& state, Peer& dem, pb::Envelope& out, In& in, pb::Role to) {
+  time_round_trips(state, [&] {
     dem.send(out, to);
     dem.receive(in, kDeadline);
-  }
-  report_faults(state, faults);
+  });
 }
 
 void report_payload(benchmark::State& state, const pb::Envelope& out, int transport) {
@@ -303,40 +309,66 @@ void report_shared(benchmark::State& state, int index, const Peer& peer) {
       static_cast<double>(c.sent_inline + c.received_inline + c.sent_shared + c.received_shared);
 }
 
+// A Hub answering in a thread (hub_echo) and a DEM Peer that has said Hello to it.
+struct EchoWire {
+  Hub hub;
+  Peer dem;
+  std::atomic<bool> stop{false};
+  std::thread thread;
+  EchoWire(int transport, const ChannelOptions& options)
+      : hub(endpoint(transport)), dem(hub.endpoint(), pb::ROLE_DEM, options) {
+    say_hello(dem);
+    hub.receive(kDeadline);
+    thread = std::thread([this] { hub_echo(hub, stop); });
+  }
+  ~EchoWire() {
+    stop = true;
+    thread.join();
+  }
+};
+
 void BM_Step(benchmark::State& state) {
   const int transport = static_cast<int>(state.range(0));
   const auto cells = static_cast<std::size_t>(state.range(1));
-  Hub hub(endpoint(transport));
-  Peer dem(hub.endpoint(), pb::ROLE_DEM, peer_options(state, 2));
-  say_hello(dem);
-  hub.receive(kDeadline);
-  std::atomic<bool> stop{false};
-  std::thread hub_thread([&] { hub_echo(hub, stop); });
+  EchoWire wire(transport, peer_options(state, 2));
   pb::Envelope out, in;
   fill_step(out, cells);
-  time_round_trips(state, dem, out, in, pb::ROLE_ORCHESTRATOR);
-  stop = true;
-  hub_thread.join();
+  time_round_trips(state, wire.dem, out, in, pb::ROLE_ORCHESTRATOR);
   report_payload(state, out, transport);
-  report_shared(state, 2, dem);
+  report_shared(state, 2, wire.dem);
+}
+
+// Step with the peer receiving into an EnvelopeView (view.hpp): the answer's arrays are read
+// where they lie instead of being copied into an envelope. Fourth argument 1: the peer also
+// runs check_arrays on each answer (every length, every value finite: a read of every value,
+// what a receiver does first).
+void BM_StepView(benchmark::State& state) {
+  const int transport = static_cast<int>(state.range(0));
+  const auto cells = static_cast<std::size_t>(state.range(1));
+  const bool check = state.range(3) != 0;
+  EchoWire wire(transport, peer_options(state, 2));
+  pb::Envelope out;
+  EnvelopeView in;
+  fill_step(out, cells);
+  time_round_trips(state, [&] {
+    wire.dem.send(out, pb::ROLE_ORCHESTRATOR);
+    wire.dem.receive(in, kDeadline);
+    if (check) check_arrays(in, cells);
+  });
+  report_payload(state, out, transport);
+  report_shared(state, 2, wire.dem);
+  state.counters["check"] = static_cast<double>(check);
 }
 
 // Small-message round trip through the wire (an Ack each way): its overhead over Floor8.
 void BM_StepSmall(benchmark::State& state) {
   const int transport = static_cast<int>(state.range(0));
-  Hub hub(endpoint(transport));
-  Peer dem(hub.endpoint(), pb::ROLE_DEM, peer_options(state, 1));
-  say_hello(dem);
-  hub.receive(kDeadline);
-  std::atomic<bool> stop{false};
-  std::thread hub_thread([&] { hub_echo(hub, stop); });
+  EchoWire wire(transport, peer_options(state, 1));
   pb::Envelope out, in;
   out.mutable_ack()->set_of_sequence(1);
-  time_round_trips(state, dem, out, in, pb::ROLE_ORCHESTRATOR);
-  stop = true;
-  hub_thread.join();
+  time_round_trips(state, wire.dem, out, in, pb::ROLE_ORCHESTRATOR);
   state.SetLabel(transport_name(transport));
-  report_shared(state, 1, dem);
+  report_shared(state, 1, wire.dem);
 }
 
 // DEM -> hub -> fluid -> hub -> DEM, with the hub forwarding bytes (its real job).
@@ -368,6 +400,15 @@ void transport_cells_shared_args(benchmark::internal::Benchmark* b) {
     }
   }
 }
+// StepView: transport, cells, shared memory, check_arrays.
+void view_args(benchmark::internal::Benchmark* b) {
+  for (std::int64_t check : {0, 1}) {
+    for (std::int64_t transport : {0, 1}) {
+      for (std::int64_t cells : {1000, 100000, 1000000}) b->Args({transport, cells, 1, check});
+    }
+    b->Args({0, 100000, 0, check});
+  }
+}
 
 BENCHMARK(BM_Memcpy)->Apply(cells_args)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Encode)->Apply(cells_args)->Unit(benchmark::kMicrosecond);
@@ -386,6 +427,7 @@ BENCHMARK(BM_Step)
     ->Apply(transport_cells_shared_args)
     ->UseRealTime()
     ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_StepView)->Apply(view_args)->UseRealTime()->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Forward)
     ->Apply(transport_cells_shared_args)
     ->UseRealTime()

@@ -61,11 +61,12 @@ struct Hub::Impl {
         monitor(context, router, ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_DISCONNECTED) {
     detail::configure(router, options);
     if (reaches_beyond_loopback(requested) && !options.curve.enabled()) {
-      throw WireError(ErrorKind::Io,
-                      "the hub would listen on " + requested +
-                          ", beyond this machine, without authentication: anyone who reaches "
-                          "the port could join the run; give CURVE keys (bedsim keys --curve "
-                          "DIR, then --keys DIR) or bind a loopback address (tcp://127.0.0.1:PORT)");
+      throw WireError(
+          ErrorKind::Io,
+          "the hub would listen on " + requested +
+              ", beyond this machine, without authentication: anyone who reaches "
+              "the port could join the run; give CURVE keys (bedsim keys --curve "
+              "DIR, then --keys DIR) or bind a loopback address (tcp://127.0.0.1:PORT)");
     }
     if (options.curve.enabled()) {
       zap = std::make_unique<detail::ZapHandler>(context, options.curve.authorized);
@@ -98,6 +99,7 @@ struct Hub::Impl {
   detail::Message payload;
   detail::Message extra;
   detail::Message frame_out;
+  std::string joined;  // a multi-frame message, joined; its capacity is reused
   std::string endpoint;
   std::uint64_t sequence = 0;
 
@@ -171,7 +173,12 @@ struct Hub::Impl {
     }
   }
 
-  bool try_receive(Frame& frame) {
+  // Receives the next message, if one is there, and hands its bytes to `consume(Bytes)`:
+  // those in the sender's shared memory where they lie, else the frame's (a multi-frame
+  // message joined into `joined`). The bookkeeping is done before `consume` runs, so a
+  // message that does not parse still counts as its sender's word.
+  template <typename Consume>
+  bool try_receive(pb::Role& from, Consume&& consume) {
     if (zmq_msg_recv(routing_id.get(), router.get(), ZMQ_DONTWAIT) < 0) {
       if (zmq_errno() == EAGAIN) return false;
       detail::throw_zmq(ErrorKind::Io, "the hub cannot receive on " + endpoint);
@@ -183,41 +190,33 @@ struct Hub::Impl {
     const int fd = payload.source_fd();
     const std::string id(routing_id.data(), routing_id.size());
     const pb::Role role = role_from_name(id);
-    // The frames' concatenation is the message, joined straight into the caller's buffer; a
-    // descriptor's message is copied out of the peer's shared memory (the caller keeps it).
-    const bool via_shared = !payload.more() && is_peer_role(role) &&
-                            detail::is_shm_descriptor(payload.data(), payload.size());
-    if (via_shared) {
-      const detail::Bytes bytes = shm_in.open(payload.data(), payload.size(), role_name(role));
-      frame.bytes.assign(bytes.data, bytes.size);
-      shm_in.release(role_name(role));
-    } else if (payload.more()) {
-      detail::receive_rest(router.get(), payload, extra, frame.bytes);
-    } else {
-      frame.bytes.assign(payload.data(), payload.size());
-    }
+    const bool single = !payload.more();
+    const detail::Bytes frame = detail::receive_rest(router.get(), payload, extra, joined);
     drain_events();  // so the bookkeeping is as recent as the message
     if (!is_peer_role(role)) {
       throw WireError(ErrorKind::Protocol,
                       "a peer with routing id " + printable(id.data(), id.size()) + " sent " +
-                          std::to_string(frame.bytes.size()) + " bytes to the hub at " + endpoint +
+                          std::to_string(frame.size) + " bytes to the hub at " + endpoint +
                           ": only 'dem' and 'fluid' connect here; check the peer's "
                           "ZMQ_ROUTING_ID and that nothing else uses this endpoint");
     }
     on_message(role, fd);
+    from = role;
+    const bool via_shared = detail::read_message(shm_in, frame, single, role_name(role), consume);
     if (via_shared) state(role).shared = true;
     ++(via_shared ? counts.received_shared : counts.received_inline);
-    frame.from = role;
     return true;
   }
 
-  void receive(Frame& frame, std::chrono::milliseconds timeout) {
+  template <typename Consume>
+  pb::Role receive(std::chrono::milliseconds timeout, Consume&& consume) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
+    pb::Role from = pb::ROLE_UNSPECIFIED;
     for (;;) {
       drain_events();
       // Messages first: those queued before a disconnect were sent before it (often the
       // dying peer's last word, an Error).
-      if (try_receive(frame)) return;
+      if (try_receive(from, consume)) return from;
       if (!gone.empty()) {
         const pb::Role role = gone.front();
         gone.pop_front();
@@ -263,14 +262,8 @@ struct Hub::Impl {
                           "that its process runs and connects to this endpoint");
     }
     detail::Outgoing body;
-    detail::ShmDescriptor descriptor{};
-    const bool via_shared = state(to).shared && shm_out.build(size, fill, descriptor);
-    if (via_shared) {
-      buffers.build(body, sizeof descriptor,
-                    [&descriptor](char* out) { std::memcpy(out, &descriptor, sizeof descriptor); });
-    } else {
-      buffers.build(body, size, std::forward<Fill>(fill));
-    }
+    const bool via_shared = detail::build_outgoing(buffers, state(to).shared ? &shm_out : nullptr,
+                                                   size, std::forward<Fill>(fill), body);
     const std::size_t id_size = std::strlen(id);
     const auto deadline =
         std::chrono::steady_clock::now() + std::chrono::milliseconds(options.heartbeat_timeout_ms);
@@ -325,12 +318,25 @@ std::vector<std::string> Hub::refused() const {
 
 Frame Hub::receive(std::chrono::milliseconds timeout) {
   Frame frame;
-  impl_->receive(frame, timeout);
+  receive(frame, timeout);
   return frame;
 }
 
 void Hub::receive(Frame& frame, std::chrono::milliseconds timeout) {
-  impl_->receive(frame, timeout);
+  std::string& joined = impl_->joined;
+  frame.from = impl_->receive(timeout, [&frame, &joined](detail::Bytes bytes) {
+    if (bytes.data == joined.data()) {
+      frame.bytes.swap(joined);  // a multi-frame message, already joined: no second copy
+    } else {
+      frame.bytes.assign(bytes.data, bytes.size);
+    }
+  });
+}
+
+pb::Role Hub::receive(pb::Envelope& envelope, std::chrono::milliseconds timeout) {
+  return impl_->receive(timeout, [&envelope](detail::Bytes bytes) {
+    detail::parse_envelope(bytes.data, bytes.size, envelope);
+  });
 }
 
 void Hub::send_bytes(pb::Role to, const std::string& bytes) {

@@ -8,6 +8,7 @@
 #include <zmq.h>
 
 #include "bedsim/wire/channel.hpp"
+#include "bedsim/wire/view.hpp"
 #include "codec.hpp"
 #include "curve.hpp"
 #include "shared_memory.hpp"
@@ -48,6 +49,7 @@ struct Peer::Impl {
   detail::ShmSender shm_out;
   detail::ShmReader shm_in;
   bool shared = false;
+  bool held = false;  // a view's message in shared memory, released at the next receive
   TransferCounts counts;
   detail::Context context;
   detail::Socket dealer;
@@ -58,7 +60,7 @@ struct Peer::Impl {
   std::string joined;  // a multi-frame message, joined; its capacity is reused
   std::uint64_t sequence = 0;
   bool ever_connected = false;
-  int refused = 0;  // the handshake-failure event, once the hub refused this peer
+  int refused = 0;              // the handshake-failure event, once the hub refused this peer
   int closed_in_handshake = 0;  // connections the hub closed before the handshake completed
   // Sticky: messages in flight when the connection dropped are lost, so the exchange cannot
   // go on even if ZeroMQ reconnects to a hub at the same endpoint.
@@ -109,36 +111,41 @@ struct Peer::Impl {
                         " ms; this process should exit");
   }
 
-  bool try_receive(pb::Envelope& envelope) {
+  // Receives the next message, if one is there, and hands its bytes to `decode(Bytes)`,
+  // which returns the envelope it filled. With `hold`, a message in shared memory stays held
+  // until the next receive (a view reads its arrays there).
+  template <typename Decode>
+  bool try_receive(Decode&& decode, bool hold) {
     if (zmq_msg_recv(in.get(), dealer.get(), ZMQ_DONTWAIT) < 0) {
       if (zmq_errno() == EAGAIN) return false;
       detail::throw_zmq(ErrorKind::Io, std::string("the ") + role_name(role) +
                                            " peer cannot receive from " + endpoint);
     }
-    const detail::Bytes bytes = detail::receive_rest(dealer.get(), in, extra, joined);
-    if (detail::is_shm_descriptor(bytes.data, bytes.size)) {
-      const detail::Bytes shared_bytes = shm_in.open(bytes.data, bytes.size, "hub");
-      detail::parse_envelope(shared_bytes.data, shared_bytes.size, envelope);
-      shm_in.release("hub");
-      ++counts.received_shared;
-    } else {
-      detail::parse_envelope(bytes.data, bytes.size, envelope);
-      ++counts.received_inline;
-    }
-    if (envelope.has_error()) {
-      const pb::Error& error = envelope.error();
-      throw WireError(ErrorKind::Remote, std::string("the ") + role_name(envelope.sender()) +
+    const detail::Bytes frame = detail::receive_rest(dealer.get(), in, extra, joined);
+    const pb::Envelope* envelope = nullptr;
+    const bool via_shared = detail::read_message(
+        shm_in, frame, true, "hub", [&](detail::Bytes bytes) { envelope = &decode(bytes); }, !hold);
+    held = via_shared && hold;
+    ++(via_shared ? counts.received_shared : counts.received_inline);
+    if (envelope->has_error()) {
+      const pb::Error& error = envelope->error();
+      throw WireError(ErrorKind::Remote, std::string("the ") + role_name(envelope->sender()) +
                                              " side reports " + pb::Error_Code_Name(error.code()) +
                                              ": " + error.message());
     }
     return true;
   }
 
-  void receive(pb::Envelope& envelope, std::chrono::milliseconds timeout) {
+  template <typename Decode>
+  void receive(std::chrono::milliseconds timeout, bool hold, Decode&& decode) {
+    if (held) {  // the last view's message: its arrays are no longer read
+      held = false;
+      shm_in.release("hub");
+    }
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     for (;;) {
       drain_events();
-      if (try_receive(envelope)) return;
+      if (try_receive(decode, hold)) return;
       if (gone) throw_gone();
       const auto left = detail::remaining(deadline);
       if (left.count() == 0) {
@@ -163,14 +170,8 @@ struct Peer::Impl {
     const std::size_t size = detail::encoded_size(envelope);
     const auto encode = [&envelope, size](char* out) { detail::encode(envelope, out, size); };
     detail::Outgoing body;
-    detail::ShmDescriptor descriptor{};
-    const bool via_shared = shared && shm_out.build(size, encode, descriptor);
-    if (via_shared) {
-      buffers.build(body, sizeof descriptor,
-                    [&descriptor](char* out) { std::memcpy(out, &descriptor, sizeof descriptor); });
-    } else {
-      buffers.build(body, size, encode);
-    }
+    const bool via_shared =
+        detail::build_outgoing(buffers, shared ? &shm_out : nullptr, size, encode, body);
     body.frame(0, frame_out);
     const int more = body.frames() > 1 ? ZMQ_SNDMORE : 0;
     const auto deadline =
@@ -216,7 +217,17 @@ void Peer::send(pb::Envelope& envelope, pb::Role to) {
 }
 
 void Peer::receive(pb::Envelope& envelope, std::chrono::milliseconds timeout) {
-  impl_->receive(envelope, timeout);
+  impl_->receive(timeout, false, [&envelope](detail::Bytes bytes) -> const pb::Envelope& {
+    detail::parse_envelope(bytes.data, bytes.size, envelope);
+    return envelope;
+  });
+}
+
+void Peer::receive(EnvelopeView& view, std::chrono::milliseconds timeout) {
+  impl_->receive(timeout, true, [&view](detail::Bytes bytes) -> const pb::Envelope& {
+    view.parse(bytes.data, bytes.size);
+    return view.envelope();
+  });
 }
 
 bool Peer::shared_memory() const {

@@ -79,7 +79,8 @@ void ShmSender::grow(Region& r, std::size_t length) {
     throw_errno(ErrorKind::Io, "cannot grow a shared-memory region to " + std::to_string(length) +
                                    " bytes (ftruncate; is /dev/shm or memory full?)");
   }
-  void* base = ::mmap(nullptr, length, PROT_READ | PROT_WRITE, MAP_SHARED, r.fd, 0);
+  // MAP_POPULATE: the pages are about to be written; one bulk allocation, not a fault each.
+  void* base = ::mmap(nullptr, length, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_POPULATE, r.fd, 0);
   if (base == MAP_FAILED) {
     throw_errno(ErrorKind::Io,
                 "cannot map a shared-memory region of " + std::to_string(length) + " bytes");

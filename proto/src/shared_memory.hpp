@@ -19,8 +19,10 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <string>
 #include <sys/types.h>
+#include <utility>
 #include <vector>
 
 #include "zmq_socket.hpp"
@@ -119,5 +121,38 @@ class ShmReader {
   std::uint64_t current_generation_ = 0;
   std::uint64_t opens_ = 0;
 };
+
+/// What a Hub and a Peer do with every message they send: `size` bytes written by
+/// `fill(char*)` go into a region of `shm` and `body` carries the descriptor, or, with `shm`
+/// null or every region unread, `body` carries the bytes themselves. True if shared.
+template <typename Fill>
+bool build_outgoing(SendBuffers& buffers, ShmSender* shm, std::size_t size, Fill&& fill,
+                    Outgoing& body) {
+  ShmDescriptor descriptor{};
+  if (shm != nullptr && shm->build(size, fill, descriptor)) {
+    buffers.build(body, sizeof descriptor,
+                  [&descriptor](char* out) { std::memcpy(out, &descriptor, sizeof descriptor); });
+    return true;
+  }
+  buffers.build(body, size, std::forward<Fill>(fill));
+  return false;
+}
+
+/// What a Hub and a Peer do with every message they receive: `consume(Bytes)` gets the bytes
+/// of the message in shared memory that `frame` describes (read where they lie, released
+/// after) or, when `frame` is no descriptor or `may_be_shared` is false, the frame's own.
+/// `who` names the sender in errors. With `release` false the message stays held (its
+/// region unread for the sender) until the caller's reader.release(who). True if shared.
+template <typename Consume>
+bool read_message(ShmReader& reader, Bytes frame, bool may_be_shared, const std::string& who,
+                  Consume&& consume, bool release = true) {
+  if (!may_be_shared || !is_shm_descriptor(frame.data, frame.size)) {
+    consume(frame);
+    return false;
+  }
+  consume(reader.open(frame.data, frame.size, who));
+  if (release) reader.release(who);
+  return true;
+}
 
 }  // namespace bedsim::wire::detail

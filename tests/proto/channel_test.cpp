@@ -286,8 +286,7 @@ TEST_F(Channel, ErrorPayloadIsRemote) {
 TEST_F(Channel, ForeignPeerIsProtocolAndFramesAreJoined) {
   Hub hub(endpoint);
   testing::RawSocket stranger(ZMQ_DEALER);
-  ASSERT_EQ(zmq_setsockopt(stranger.get(), ZMQ_ROUTING_ID, "xyz", 3), 0);
-  ASSERT_EQ(zmq_connect(stranger.get(), endpoint.c_str()), 0);
+  stranger.connect_as("xyz", endpoint);
   stranger.send("hello?");
   std::string message;
   EXPECT_EQ(error_of([&] { hub.receive(kPatience); }, &message), ErrorKind::Protocol);
@@ -298,11 +297,8 @@ TEST_F(Channel, ForeignPeerIsProtocolAndFramesAreJoined) {
   fill_hello(*hello.mutable_hello(), pb::ROLE_DEM, "raw", "case");
   const std::string bytes = testing::serialize(hello);
   testing::RawSocket chunked(ZMQ_DEALER);
-  ASSERT_EQ(zmq_setsockopt(chunked.get(), ZMQ_ROUTING_ID, "dem", 3), 0);
-  ASSERT_EQ(zmq_connect(chunked.get(), endpoint.c_str()), 0);
-  chunked.send(bytes.substr(0, 3), true);
-  chunked.send(bytes.substr(3, 20), true);
-  chunked.send(bytes.substr(23));
+  chunked.connect_as("dem", endpoint);
+  chunked.send_in_three_frames(bytes);
   const Frame frame = hub.receive(kPatience);
   EXPECT_EQ(frame.from, pb::ROLE_DEM);
   EXPECT_EQ(frame.bytes, bytes);

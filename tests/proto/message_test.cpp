@@ -13,6 +13,7 @@
 
 #include "bedsim/proto/schema_hash.hpp"
 #include "bedsim/wire/error.hpp"
+#include "bedsim/wire/view.hpp"
 #include "wire_test_support.hpp"
 
 namespace bedsim::wire {
@@ -84,6 +85,17 @@ TEST(Names, ErrorKindsHaveDistinctNames) {
 
 constexpr std::size_t kCells = 10;
 
+// check_arrays through an EnvelopeView of the message's bytes (view.hpp): a receiver that
+// reads the arrays where they lie must get the same verdict, with the same text.
+void check_arrays_of_view(const pb::Envelope& e, std::uint64_t cells) {
+  pb::Envelope stamped = e;
+  testing::stamp_header(stamped, pb::ROLE_DEM, pb::ROLE_FLUID, 1);
+  const std::string bytes = testing::serialize(stamped);
+  EnvelopeView view;
+  view.parse(bytes.data(), bytes.size());
+  check_arrays(view, cells);
+}
+
 pb::Envelope full_step_to_fluid(std::size_t n) {
   testing::Random rng(11);
   pb::Envelope e;
@@ -136,6 +148,7 @@ TEST(ArrayLengths, StepMessagesEveryFieldChecked) {
     const pb::Envelope full =
         to_fluid ? full_step_to_fluid(kCells) : full_step_to_particles(kCells);
     EXPECT_NO_THROW(check_array_lengths(full, kCells));
+    EXPECT_NO_THROW(check_arrays_of_view(full, kCells));
     const auto payload = [to_fluid](pb::Envelope& e) -> google::protobuf::Message& {
       if (to_fluid) return *e.mutable_particle_to_fluid();
       return *e.mutable_fluid_to_particle();
@@ -151,21 +164,29 @@ TEST(ArrayLengths, StepMessagesEveryFieldChecked) {
       EXPECT_TRUE(size == static_cast<int>(kCells) || size == 3 * static_cast<int>(kCells));
       pb::Envelope shorter = full;
       remove_last(payload(shorter), field);
-      expect_wire_error(
-          [&] { check_array_lengths(shorter, kCells); }, ErrorKind::ArrayLength,
-          {to_fluid ? "ParticleToFluid." : "FluidToParticle.",
-           field + " holds " + std::to_string(size - 1), "expected " + std::to_string(size)});
+      const std::vector<std::string> parts = {to_fluid ? "ParticleToFluid." : "FluidToParticle.",
+                                              field + " holds " + std::to_string(size - 1),
+                                              "expected " + std::to_string(size)};
+      expect_wire_error([&] { check_array_lengths(shorter, kCells); }, ErrorKind::ArrayLength,
+                        parts);
+      expect_wire_error([&] { check_arrays_of_view(shorter, kCells); }, ErrorKind::ArrayLength,
+                        parts);
       pb::Envelope empty = full;
       clear_field(payload(empty), field);
       if (field == optional) {
         EXPECT_NO_THROW(check_array_lengths(empty, kCells)) << field;
+        EXPECT_NO_THROW(check_arrays_of_view(empty, kCells)) << field;
       } else {
         expect_wire_error([&] { check_array_lengths(empty, kCells); }, ErrorKind::ArrayLength,
+                          {field + " holds 0 values"});
+        expect_wire_error([&] { check_arrays_of_view(empty, kCells); }, ErrorKind::ArrayLength,
                           {field + " holds 0 values"});
       }
     }
     // The same message against another cell count.
     expect_wire_error([&] { check_array_lengths(full, kCells + 1); }, ErrorKind::ArrayLength,
+                      {"x " + std::to_string(kCells + 1) + " cells"});
+    expect_wire_error([&] { check_arrays_of_view(full, kCells + 1); }, ErrorKind::ArrayLength,
                       {"x " + std::to_string(kCells + 1) + " cells"});
   }
 }
@@ -255,19 +276,25 @@ TEST(FiniteValues, EveryArrayOfEveryMessageChecked) {
         pb::Envelope broken = full;
         set_value(payload(broken), field, vector ? 13 : 4, bad[k]);
         EXPECT_NO_THROW(check_array_lengths(broken, kCells)) << field;
-        expect_wire_error([&] { check_arrays(broken, kCells); }, ErrorKind::NonFinite,
-                          {std::string(to_fluid ? "ParticleToFluid." : "FluidToParticle.") + field +
-                               " " + bad_name[k] + " at cell 4" + (vector ? ", component y" : ""),
-                           "(step 17, t = 0.0017 s)"});
+        const std::vector<std::string> parts = {
+            std::string(to_fluid ? "ParticleToFluid." : "FluidToParticle.") + field + " " +
+                bad_name[k] + " at cell 4" + (vector ? ", component y" : ""),
+            "(step 17, t = 0.0017 s)"};
+        expect_wire_error([&] { check_arrays(broken, kCells); }, ErrorKind::NonFinite, parts);
+        expect_wire_error([&] { check_arrays_of_view(broken, kCells); }, ErrorKind::NonFinite,
+                          parts);
       }
     }
   }
   const pb::Envelope mesh = full_mesh(kCells);
   EXPECT_NO_THROW(check_arrays(mesh, kCells));
+  EXPECT_NO_THROW(check_arrays_of_view(mesh, kCells));
   for (const std::string field : {"centres", "volumes", "bounds_min", "bounds_max", "gravity"}) {
     pb::Envelope broken = mesh;
     set_value(*broken.mutable_mesh(), field, 1, std::nan(""));
     expect_wire_error([&] { check_finite(broken); }, ErrorKind::NonFinite,
+                      {"MeshDescription." + field + " holds nan"});
+    expect_wire_error([&] { check_arrays_of_view(broken, kCells); }, ErrorKind::NonFinite,
                       {"MeshDescription." + field + " holds nan"});
   }
   for (const std::string field : {"origin", "spacing"}) {
@@ -277,6 +304,41 @@ TEST(FiniteValues, EveryArrayOfEveryMessageChecked) {
                       {"MeshDescription.lattice." + field + " holds +inf"});
   }
   EXPECT_EQ(error_code(ErrorKind::NonFinite), pb::Error::CODE_BAD_MESSAGE);
+}
+
+// Scenario: a 1000-cell step (arrays of 1000 and 3000 values, scanned in blocks of 256) with
+// an infinity at cell 900 and a NaN at cell 300 of the same array: the NaN, the first, is
+// named, and so is a lone value at the last cell, at the first of a block (256), and one in
+// the velocity's z at cell 999; through an envelope and through a view alike.
+TEST(FiniteValues, FirstNonFiniteOfALongArrayIsNamed) {
+  testing::Random rng(17);
+  pb::Envelope e;
+  testing::StepToParticles s = testing::StepToParticles::random(rng, 1000, false);
+  for (std::vector<double>* v :
+       {&s.velocity, &s.temperature, &s.density, &s.viscosity, &s.conductivity, &s.heat_capacity}) {
+    for (double& x : *v) x = std::isfinite(x) ? x : 1.0;
+  }
+  const auto expect_named = [&](const std::string& what) {
+    s.fill(*e.mutable_fluid_to_particle());
+    expect_wire_error([&] { check_arrays(e, 1000); }, ErrorKind::NonFinite, {what});
+    expect_wire_error([&] { check_arrays_of_view(e, 1000); }, ErrorKind::NonFinite, {what});
+  };
+  s.fill(*e.mutable_fluid_to_particle());
+  EXPECT_NO_THROW(check_arrays(e, 1000));
+  EXPECT_NO_THROW(check_arrays_of_view(e, 1000));
+  s.density[900] = HUGE_VAL;
+  s.density[300] = std::nan("");
+  expect_named("FluidToParticle.density holds nan at cell 300 ");
+  s.density[300] = 1.0;
+  expect_named("FluidToParticle.density holds +inf at cell 900 ");
+  s.density[900] = 1.0;
+  for (const std::size_t cell : {std::size_t{999}, std::size_t{256}, std::size_t{0}}) {
+    s.temperature[cell] = -HUGE_VAL;
+    expect_named("FluidToParticle.temperature holds -inf at cell " + std::to_string(cell) + " ");
+    s.temperature[cell] = 1.0;
+  }
+  s.velocity[3 * 999 + 2] = std::nan("");
+  expect_named("FluidToParticle.velocity holds nan at cell 999, component z");
 }
 
 // Scenario: this build's Hello carries its role, program, protocol, schema hash, case hash

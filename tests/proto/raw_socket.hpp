@@ -22,6 +22,17 @@ class RawSocket {
   RawSocket(const RawSocket&) = delete;
   RawSocket& operator=(const RawSocket&) = delete;
   void* get() { return socket_; }
+  /// A DEALER posing as a peer: routing id `id`, connected to `endpoint`.
+  void connect_as(const std::string& id, const std::string& endpoint) {
+    ASSERT_EQ(zmq_setsockopt(socket_, ZMQ_ROUTING_ID, id.data(), id.size()), 0);
+    ASSERT_EQ(zmq_connect(socket_, endpoint.c_str()), 0);
+  }
+  /// One message in three frames, cut after 3 and 23 bytes (a receiver must join them).
+  void send_in_three_frames(const std::string& bytes) {
+    send(bytes.substr(0, 3), true);
+    send(bytes.substr(3, 20), true);
+    send(bytes.substr(23));
+  }
   void send(const std::string& bytes, bool more = false) {
     ASSERT_GE(zmq_send(socket_, bytes.data(), bytes.size(), more ? ZMQ_SNDMORE : 0), 0);
   }

@@ -25,17 +25,7 @@ namespace {
 using std::chrono::milliseconds;
 constexpr milliseconds kPatience(5000);
 
-ChannelOptions with_shared_memory() {
-  ChannelOptions o;
-  o.shared_memory = true;
-  return o;
-}
-
-void send_hello(Peer& peer) {
-  pb::Envelope e;
-  fill_hello(*e.mutable_hello(), peer.role(), "shared_memory_test", "case");
-  peer.send(e, pb::ROLE_ORCHESTRATOR);
-}
+constexpr const char* kProgram = "shared_memory_test";
 
 template <typename F>
 ErrorKind error_of(F&& f, std::string& message) {
@@ -76,12 +66,12 @@ class SharedMemory : public ::testing::TestWithParam<std::string> {
 // option gets its answer inline.
 TEST_P(SharedMemory, StepsBothWaysExactThroughSharedMemory) {
   Hub hub(endpoint);
-  Peer dem(hub.endpoint(), pb::ROLE_DEM, with_shared_memory());
+  Peer dem(hub.endpoint(), pb::ROLE_DEM, testing::with_shared_memory());
   Peer fluid(hub.endpoint(), pb::ROLE_FLUID);
   EXPECT_TRUE(dem.shared_memory());
   EXPECT_FALSE(fluid.shared_memory());
-  send_hello(dem);
-  send_hello(fluid);
+  testing::send_hello(dem, kProgram);
+  testing::send_hello(fluid, kProgram);
   Frame frame;
   hub.receive(frame, kPatience);
   hub.receive(frame, kPatience);
@@ -131,8 +121,8 @@ INSTANTIATE_TEST_SUITE_P(Transports, SharedMemory, ::testing::Values("ipc", "tcp
 TEST(SharedMemoryRegions, AnUnreadMessageIsNeverOverwritten) {
   testing::TempDir dir;
   Hub hub(ipc_endpoint(dir.path(), "hub"));
-  Peer dem(hub.endpoint(), pb::ROLE_DEM, with_shared_memory());
-  send_hello(dem);
+  Peer dem(hub.endpoint(), pb::ROLE_DEM, testing::with_shared_memory());
+  testing::send_hello(dem, kProgram);
   hub.receive(kPatience);
 
   testing::Random rng(9);
@@ -167,8 +157,8 @@ TEST(SharedMemoryRegions, ForgedDescriptorsAreRefusedWithTheirReason) {
   testing::RawSocket fake_hub(ZMQ_ROUTER);
   const std::string fake = ipc_endpoint(dir.path(), "fake");
   ASSERT_EQ(zmq_bind(fake_hub.get(), fake.c_str()), 0);
-  Peer sender(fake, pb::ROLE_DEM, with_shared_memory());
-  send_hello(sender);
+  Peer sender(fake, pb::ROLE_DEM, testing::with_shared_memory());
+  testing::send_hello(sender, kProgram);
   EXPECT_EQ(fake_hub.receive(), "dem");
   const std::string descriptor = fake_hub.receive();
   ASSERT_EQ(descriptor.size(), 64u);

@@ -12,7 +12,9 @@
 
 #include <gtest/gtest.h>
 
+#include "bedsim/wire/channel.hpp"
 #include "bedsim/wire/message.hpp"
+#include "bedsim/wire/view.hpp"
 
 namespace bedsim::wire::testing {
 
@@ -144,6 +146,28 @@ struct StepToFluid {
         << "heat_coefficient_temperature";
     EXPECT_TRUE(same_map(m.diagnostics(), diagnostics)) << "diagnostics";
   }
+  /// The same through a view: the arrays where they lie, everything else in its envelope,
+  /// whose own arrays stay empty (nothing copied).
+  void expect_in(const EnvelopeView& v) const {
+    using M = pb::ParticleToFluid;
+    ASSERT_TRUE(v.envelope().has_particle_to_fluid());
+    const M& m = v.envelope().particle_to_fluid();
+    EXPECT_EQ(m.step(), step);
+    EXPECT_TRUE(same_bits(m.time(), time));
+    EXPECT_TRUE(same_bits(v.array(M::kVoidageFieldNumber), voidage)) << "voidage";
+    EXPECT_TRUE(same_bits(v.array(M::kDragCoefficientFieldNumber), drag_coefficient));
+    EXPECT_TRUE(
+        same_bits(v.array(M::kDragCoefficientVelocityFieldNumber), drag_coefficient_velocity));
+    EXPECT_TRUE(same_bits(v.array(M::kExplicitForceFieldNumber), explicit_force));
+    EXPECT_TRUE(same_bits(v.array(M::kHeatCoefficientFieldNumber), heat_coefficient));
+    EXPECT_TRUE(same_bits(v.array(M::kHeatCoefficientTemperatureFieldNumber),
+                          heat_coefficient_temperature));
+    EXPECT_TRUE(same_map(m.diagnostics(), diagnostics)) << "diagnostics";
+    EXPECT_EQ(m.voidage_size() + m.drag_coefficient_size() + m.drag_coefficient_velocity_size() +
+                  m.explicit_force_size() + m.heat_coefficient_size() +
+                  m.heat_coefficient_temperature_size(),
+              0);
+  }
 };
 
 /// A FluidToParticle for `n` cells beside its expectation.
@@ -191,6 +215,25 @@ struct StepToParticles {
     EXPECT_TRUE(same_bits(m.heat_capacity(), heat_capacity)) << "heat_capacity";
     EXPECT_TRUE(same_bits(m.pressure_gradient(), pressure_gradient)) << "pressure_gradient";
     EXPECT_TRUE(same_map(m.diagnostics(), diagnostics)) << "diagnostics";
+  }
+  /// The same through a view (as StepToFluid's).
+  void expect_in(const EnvelopeView& v) const {
+    using M = pb::FluidToParticle;
+    ASSERT_TRUE(v.envelope().has_fluid_to_particle());
+    const M& m = v.envelope().fluid_to_particle();
+    EXPECT_EQ(m.step(), step);
+    EXPECT_TRUE(same_bits(m.time(), time));
+    EXPECT_TRUE(same_bits(v.array(M::kVelocityFieldNumber), velocity)) << "velocity";
+    EXPECT_TRUE(same_bits(v.array(M::kTemperatureFieldNumber), temperature));
+    EXPECT_TRUE(same_bits(v.array(M::kDensityFieldNumber), density));
+    EXPECT_TRUE(same_bits(v.array(M::kViscosityFieldNumber), viscosity));
+    EXPECT_TRUE(same_bits(v.array(M::kConductivityFieldNumber), conductivity));
+    EXPECT_TRUE(same_bits(v.array(M::kHeatCapacityFieldNumber), heat_capacity));
+    EXPECT_TRUE(same_bits(v.array(M::kPressureGradientFieldNumber), pressure_gradient));
+    EXPECT_TRUE(same_map(m.diagnostics(), diagnostics)) << "diagnostics";
+    EXPECT_EQ(m.velocity_size() + m.temperature_size() + m.density_size() + m.viscosity_size() +
+                  m.conductivity_size() + m.heat_capacity_size() + m.pressure_gradient_size(),
+              0);
   }
 };
 
@@ -272,6 +315,21 @@ struct Mesh {
     }
   }
 };
+
+/// Channel options with messages through shared memory.
+inline ChannelOptions with_shared_memory() {
+  ChannelOptions o;
+  o.shared_memory = true;
+  return o;
+}
+
+/// The Hello a peer sends first, naming `program`.
+inline void send_hello(Peer& peer, const std::string& program,
+                       const std::string& case_hash = "case") {
+  pb::Envelope e;
+  fill_hello(*e.mutable_hello(), peer.role(), program, case_hash);
+  peer.send(e, pb::ROLE_ORCHESTRATOR);
+}
 
 /// A fresh private directory under /tmp (mode 0700, as mkdtemp creates it), removed with
 /// everything in it at the end of the test. Short, so ipc paths stay far below 107 bytes.

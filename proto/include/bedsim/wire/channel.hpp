@@ -21,6 +21,8 @@
 
 namespace bedsim::wire {
 
+class EnvelopeView;  // view.hpp
+
 /// CURVE security (CurveZMQ: every connection encrypted, and each end proves it holds the
 /// secret key of a public key the other end knows). Keys are Z85 text, 40 characters.
 /// docs/transport.md, "Security".
@@ -122,6 +124,11 @@ class Hub {
   /// The same into a caller's frame, whose byte buffer is reused (no allocation per message
   /// once it has grown to the largest message).
   void receive(Frame& frame, std::chrono::milliseconds timeout);
+  /// The same parsed into `envelope` (cleared first) and the sender returned: for a hub that
+  /// reads a message rather than forwarding it. A message in a peer's shared memory is parsed
+  /// where it lies, without the copy into a Frame. Throws as receive(), and Malformed or
+  /// VersionMismatch as parse_envelope() (the message still counts as its sender's word).
+  pb::Role receive(pb::Envelope& envelope, std::chrono::milliseconds timeout);
 
   /// Sends raw bytes to a connected peer (a forward: no re-encoding). Throws PeerGone if the
   /// peer is not connected() (every peer speaks first), Protocol for a role other than dem
@@ -169,6 +176,10 @@ class Peer {
   /// that do not parse), VersionMismatch (another protocol version) or Remote (an Error
   /// payload, with its code and message).
   void receive(pb::Envelope& envelope, std::chrono::milliseconds timeout);
+  /// The same into a view whose step arrays are read where they lie (view.hpp): in the hub's
+  /// shared memory (that message stays unread for the hub until this peer's next receive) or
+  /// in the received frame. The view's arrays are valid until the next receive on this peer.
+  void receive(EnvelopeView& view, std::chrono::milliseconds timeout);
 
   /// True if this peer sends through shared memory (ChannelOptions::shared_memory or
   /// BEDSIM_SHARED_MEMORY=1).
