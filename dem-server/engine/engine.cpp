@@ -279,8 +279,7 @@ void Engine::step() {
     const ParticleType& t = types_[p_.type[i]];
     kick(i, t.inv_mass, hdt, exchange, implicit_drag);
     const Quat q_start = p_.q[i];
-    p_.omega[i] = drift(p_.x[i], p_.q[i], p_.v[i], p_.L[i], t.inv_inertia, dt);
-    p_.R[i] = p_.q[i].toRotationMatrix();
+    p_.omega[i] = drift(p_.x[i], p_.q[i], p_.R[i], p_.v[i], p_.L[i], t.inv_inertia, dt);
     // A point at distance <= r from the centre moves at most |dx| + 2 r sin(theta / 2) in a
     // step that rotates by theta, and cos(theta / 2) = |q_start . q| for unit quaternions.
     const double c = std::min(1.0, std::abs(q_start.dot(p_.q[i])));
@@ -456,10 +455,13 @@ void Engine::pair_pass() {
           const double reach = ti.bounding_radius + tj.bounding_radius;
           double gap = 0.0;
           if (dist2 < reach * reach) {
-            ++box_tests;
             const Pose pose_j{p_.x[j], p_.R[j]};
-            if (obb_overlap(ti.shape.half_extents(), pose_i, tj.shape.half_extents(), pose_j,
-                            ps.box_axis, 0.0, &gap)) {
+            // A pair that touched at the last step goes straight to the narrow phase, which
+            // decides (the box test would almost always pass: 4 % of the fixed bed's step).
+            const bool box_test = ps.touching == 0;
+            box_tests += box_test ? 1 : 0;
+            if (!box_test || obb_overlap(ti.shape.half_extents(), pose_i, tj.shape.half_extents(),
+                                         pose_j, ps.box_axis, 0.0, &gap)) {
               ++narrow_calls;
               touching = particle_particle(ti.shape, pose_i, tj.shape, pose_j, ps.warm, cp,
                                            stats, opt) == ContactStatus::Touching;

@@ -169,6 +169,8 @@ class Engine {
   /// accumulated sum).
   double time() const { return clock_origin_ + static_cast<double>(clock_steps_) * settings_.dt; }
   std::uint64_t step_count() const { return steps_; }
+  /// DEM steps since the clock started (time() = clock_origin() + clock_steps() dt).
+  std::uint64_t clock_steps() const { return clock_steps_; }
 
   const DemSettings& settings() const { return settings_; }
   DemSettings& settings() { return settings_; }

@@ -36,14 +36,22 @@ inline void half_kick(Vec3& v, Vec3& L, const Vec3& F, const Vec3& T, double inv
 /// Drift: x += dt v, and the free rotation of q over dt with omega at the mid-step orientation.
 /// [in,out] x (m), q (unit); [in] v (m/s), L (world), inv_inertia (body principal), dt (s).
 /// Returns the angular velocity at the end of the step (for contact velocities).
-inline Vec3 drift(Vec3& x, Quat& q, const Vec3& v, const Vec3& L, const Vec3& inv_inertia,
-                  double dt) {
+/// The same with [in,out] R, the rotation matrix of q (q.toRotationMatrix() on entry and on
+/// return): the engine keeps it per particle, which saves two of the four matrices.
+inline Vec3 drift(Vec3& x, Quat& q, Mat3& R, const Vec3& v, const Vec3& L,
+                  const Vec3& inv_inertia, double dt) {
   x += dt * v;
-  const Vec3 omega_start = angular_velocity(q, inv_inertia, L);
+  const Vec3 omega_start = R * inv_inertia.cwiseProduct(R.transpose() * L);
   const Quat q_mid = (quat_exp(0.5 * dt * omega_start) * q).normalized();
   const Vec3 omega_mid = angular_velocity(q_mid, inv_inertia, L);
   q = (quat_exp(dt * omega_mid) * q).normalized();
-  return angular_velocity(q, inv_inertia, L);
+  R = q.toRotationMatrix();
+  return R * inv_inertia.cwiseProduct(R.transpose() * L);
+}
+inline Vec3 drift(Vec3& x, Quat& q, const Vec3& v, const Vec3& L, const Vec3& inv_inertia,
+                  double dt) {
+  Mat3 R = q.toRotationMatrix();
+  return drift(x, q, R, v, L, inv_inertia, dt);
 }
 
 /// Kinetic energy (translation + rotation), J.

@@ -438,7 +438,11 @@ void DemServer::advance(const pb::FluidToParticle& gas) {
     const double dt = case_.settings.dt;
     const double rate = e.thermal_rate_max();
     const double limit = rate > 0.0 ? case_.frozen_bed.safety / rate : 1e300;
-    const std::uint64_t m = frozen_dem_steps_;
+    // A coupling step of dem.frozen_bed.dt_cfd, m DEM steps; the first after a freeze that
+    // fell between two multiples of it ends at the next one, so that outputs and the end time
+    // fall on step ends as before the freeze (the gas takes its step from the times).
+    const std::uint64_t since_grid = e.clock_steps() % frozen_dem_steps_;
+    const std::uint64_t m = frozen_dem_steps_ - since_grid;
     const std::uint64_t n = std::min<std::uint64_t>(
         m, std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::ceil(static_cast<double>(m) * dt / limit))));
     for (std::uint64_t k = 0; k < n; ++k) e.frozen_step((k + 1) * m / n - k * m / n);

@@ -20,12 +20,15 @@
 // and its derivatives are written in the normalised ratios r/h, |w|/h, |u|/r, |v|/r (all in
 // [0, 1]), so nothing overflows or underflows for any exponent up to the accepted 100.
 // Integer exponents take integer powers (binary exponentiation); the only transcendental call
-// per evaluation is one root (1 + q)^(1/s1) (and a square root for s2 = 2).
+// per evaluation is one root (1 + q)^(1/s1) (and a square root for s2 = 2), from the tables of
+// fixed_power.hpp for integer blockiness (std::pow otherwise).
 #pragma once
 
 #include <cmath>
 
 #include <Eigen/Dense>
+
+#include "shape/fixed_power.hpp"
 
 namespace bedsim::dem {
 
@@ -63,6 +66,9 @@ struct SuperellipsoidPotential {
   double s1 = 2.0, s2 = 2.0;                     ///< axial and cross-section blockiness, -
   int n1 = 2, n2 = 2;                 ///< s1, s2 when they are integers (fast path), otherwise 0
   double inv_s1 = 0.5, inv_s2 = 0.5;  ///< 1/s1, 1/s2
+  /// The fixed-exponent powers of s1, s1 - 1, s2, s2 - 1 when they are integers in 2..100
+  /// (shared tables, fixed_power.hpp), otherwise null (std::pow).
+  const FixedRoots *roots1 = nullptr, *roots1m = nullptr, *roots2 = nullptr, *roots2m = nullptr;
   double scale = 1.0;                 ///< R, m: G is the signed distance for a sphere of radius R
   /// Taylor coefficients of (1+q)^(1/s1) and (1+q)^(-1/s1) in q (orders 1-3): for q < 1e-4
   /// (every point not near the rim of a blocky shape) they replace std::pow and a division.
@@ -113,7 +119,10 @@ struct SuperellipsoidPotential {
   // The cross-section norm r = ||(u, v)||_s2 and (|u|/r)^(s2-2), (|v|/r)^(s2-2).
   double cross_section(double au, double av, double& tu2, double& tv2) const;
   // (1 + q)^(1/s1).
-  double root1(double q) const { return n1 == 2 ? std::sqrt(1.0 + q) : std::pow(1.0 + q, inv_s1); }
+  double root1(double q) const {
+    if (n1 == 2) return std::sqrt(1.0 + q);
+    return roots1 != nullptr ? roots1->root(q) : std::pow(1.0 + q, inv_s1);
+  }
 };
 
 inline double SuperellipsoidPotential::cross_section(double au, double av, double& tu2,
@@ -131,7 +140,7 @@ inline double SuperellipsoidPotential::cross_section(double au, double av, doubl
   const double ratio = (au > av ? av : au) / m;
   const double rho = pow_m2(ratio, n2, s2);  // ratio^(s2-2)
   const double q = rho * ratio * ratio;      // ratio^s2
-  const double root = std::pow(1.0 + q, inv_s2);
+  const double root = roots2 != nullptr ? roots2->root(q) : std::pow(1.0 + q, inv_s2);
   // (m/r)^(s2-2) = (1+q)^(-(s2-2)/s2) = root^2 / (1+q)
   const double tm2 = root * root / (1.0 + q);
   tu2 = au > av ? tm2 : rho * tm2;
@@ -255,6 +264,14 @@ inline SuperellipsoidPotential SuperellipsoidPotential::make(double a, double b,
   p.n2 = (s2_ == std::floor(s2_)) ? static_cast<int>(s2_) : 0;
   p.inv_s1 = 1.0 / s1_;
   p.inv_s2 = 1.0 / s2_;
+  if (p.n1 > 2) {
+    p.roots1 = FixedRoots::of(p.n1);
+    p.roots1m = FixedRoots::of(p.n1 - 1);
+  }
+  if (p.n2 > 2) {
+    p.roots2 = FixedRoots::of(p.n2);
+    p.roots2m = FixedRoots::of(p.n2 - 1);
+  }
   p.scale = R;
   // Binomial series (1+q)^e = 1 + e q + e(e-1)/2 q^2 + e(e-1)(e-2)/6 q^3 + O(q^4).
   for (int sign = 0; sign < 2; ++sign) {

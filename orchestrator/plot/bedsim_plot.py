@@ -346,7 +346,8 @@ def bed_images(run, times, out):
                 ax.set_ylim(z_lo * 1e3, z_hi * 1e3)
                 ax.set_aspect("equal")
                 ax.set_xlabel("x (mm)")
-                ax.set_ylabel("z (mm)")
+                if ax is axes[0]:  # the panels share z: one label, clear of the first panel
+                    ax.set_ylabel("z (mm)")
                 ax.set_title(title, fontsize=9)
             fig.colorbar(coll, ax=axes, label=f"particle {key} ({unit})", shrink=0.8)
             fig.suptitle(f"{label_of(run)}, t = {t:g} s: particle {key}")

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <stdexcept>
 #include <string>
 #include <unistd.h>
 
@@ -133,8 +134,10 @@ const Doubles& array_of(const pb::ParticleToFluid& m, int number) {
       return m.explicit_force();
     case pb::ParticleToFluid::kHeatCoefficientFieldNumber:
       return m.heat_coefficient();
-    default:
+    case pb::ParticleToFluid::kHeatCoefficientTemperatureFieldNumber:
       return m.heat_coefficient_temperature();
+    default:
+      throw std::logic_error("ParticleToFluid has no array field " + std::to_string(number));
   }
 }
 
@@ -152,8 +155,10 @@ const Doubles& array_of(const pb::FluidToParticle& m, int number) {
       return m.conductivity();
     case pb::FluidToParticle::kHeatCapacityFieldNumber:
       return m.heat_capacity();
-    default:
+    case pb::FluidToParticle::kPressureGradientFieldNumber:
       return m.pressure_gradient();
+    default:
+      throw std::logic_error("FluidToParticle has no array field " + std::to_string(number));
   }
 }
 

@@ -206,6 +206,12 @@ void ShmReader::release(const std::string& who) {
   __atomic_store_n(consumed_word(m.base), current_generation_, __ATOMIC_RELEASE);
 }
 
+void ShmReader::abandon() noexcept {
+  if (current_ == nullptr) return;
+  __atomic_store_n(consumed_word(current_->base), current_generation_, __ATOMIC_RELEASE);
+  current_ = nullptr;
+}
+
 }  // namespace bedsim::wire::detail
 
 namespace bedsim::wire {

@@ -105,6 +105,10 @@ class ShmReader {
   /// Checks that the bytes did not change while they were read (Malformed otherwise) and
   /// marks the message consumed, which frees the sender's region.
   void release(const std::string& who);
+  /// Marks the open message consumed without the check: for a message its receiver could not
+  /// use (its bytes did not parse), so that the sender's region is free again. No-op if none
+  /// is open.
+  void abandon() noexcept;
 
  private:
   struct Mapping {
@@ -143,6 +147,8 @@ bool build_outgoing(SendBuffers& buffers, ShmSender* shm, std::size_t size, Fill
 /// after) or, when `frame` is no descriptor or `may_be_shared` is false, the frame's own.
 /// `who` names the sender in errors. With `release` false the message stays held (its
 /// region unread for the sender) until the caller's reader.release(who). True if shared.
+/// If `consume` throws (bytes that do not parse), the message is abandoned first: a region
+/// is never left held by a message nobody reads.
 template <typename Consume>
 bool read_message(ShmReader& reader, Bytes frame, bool may_be_shared, const std::string& who,
                   Consume&& consume, bool release = true) {
@@ -150,7 +156,13 @@ bool read_message(ShmReader& reader, Bytes frame, bool may_be_shared, const std:
     consume(frame);
     return false;
   }
-  consume(reader.open(frame.data, frame.size, who));
+  const Bytes bytes = reader.open(frame.data, frame.size, who);
+  try {
+    consume(bytes);
+  } catch (...) {
+    reader.abandon();
+    throw;
+  }
   if (release) reader.release(who);
   return true;
 }

@@ -72,6 +72,31 @@ const google::protobuf::Descriptor* step_payload(int envelope_field) {
   return nullptr;
 }
 
+}  // namespace
+
+// The repeated double fields of a step payload, from its descriptor, once per payload type.
+EnvelopeView::Flags EnvelopeView::array_fields(const google::protobuf::Descriptor* payload) {
+  Flags flags{};
+  for (int i = 0; i < payload->field_count(); ++i) {
+    const google::protobuf::FieldDescriptor* f = payload->field(i);
+    if (f->is_repeated() && f->type() == google::protobuf::FieldDescriptor::TYPE_DOUBLE &&
+        f->number() < static_cast<int>(kFields)) {
+      flags[static_cast<std::size_t>(f->number())] = true;
+    }
+  }
+  return flags;
+}
+const EnvelopeView::Flags& EnvelopeView::array_fields_to_fluid() {
+  static const Flags flags = array_fields(pb::ParticleToFluid::descriptor());
+  return flags;
+}
+const EnvelopeView::Flags& EnvelopeView::array_fields_to_particles() {
+  static const Flags flags = array_fields(pb::FluidToParticle::descriptor());
+  return flags;
+}
+
+namespace {
+
 const std::uint8_t* bytes_at(const char* data) {
   return reinterpret_cast<const std::uint8_t*>(data);
 }
@@ -107,13 +132,8 @@ bool EnvelopeView::parse_in_place(const char* data, std::size_t size) {
       return false;
     }
     const char* body = data + in.CurrentPosition();
-    for (int i = 0; i < payload->field_count(); ++i) {
-      const google::protobuf::FieldDescriptor* f = payload->field(i);
-      if (f->is_repeated() && f->type() == google::protobuf::FieldDescriptor::TYPE_DOUBLE &&
-          f->number() < static_cast<int>(kFields)) {
-        is_array_[static_cast<std::size_t>(f->number())] = true;
-      }
-    }
+    is_array_ = field == pb::Envelope::kParticleToFluidFieldNumber ? array_fields_to_fluid()
+                                                                   : array_fields_to_particles();
     // The payload's fields: arrays remembered, the rest copied.
     payload_.clear();
     std::array<bool, kFields> seen{};

@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <regex>
+#include <string>
 
 #include "support/process_runner.hpp"
 
@@ -26,23 +28,38 @@ std::vector<std::string> demo_run(const fs::path& out, const std::string& end_ti
   return argv;
 }
 
+// The time (s) in "the bed froze at t = T s" of a run's output, or -1.
+double freeze_time(const std::string& output) {
+  std::smatch m;
+  static const std::regex froze("the bed froze at t = ([0-9.eE+-]+) s");
+  return std::regex_search(output, m, froze) ? std::stod(m[1].str()) : -1.0;
+}
+
 // Scenario: the demo (150 cylinders settled, 373 K gas at 2 m/s and a 373 K floor) heated for
-// 0.2 s with the built-in gas, once with the full DEM and once with the bed frozen after 0.05 s
-// (it is at rest and the gas lifts about 0.55 of its weight), then in coupling steps of 5 ms
-// instead of 0.1 ms. At 0.2 s the frozen run's mean particle temperature rise agrees with the
-// full DEM's within 0.5 % (measured < 0.1 % at 0.3 s), the convective heat and the gas's
-// cooling from inlet to outlet within 0.2 % (measured 0.01 and 0.02 %), the floor's conduction
-// within 5 % (the full bed's contacts flicker: measured 0.8 %); it took 30 coupling steps
-// after the freeze instead of 1500, and series.csv and run.json report the reduction (frozen
-// 1, 0.15 s frozen, no thaw). A frozen run stopped at 0.1 s and resumed to 0.2 s writes a
-// series.csv byte-identical to the uninterrupted frozen run's (the network is checkpointed).
+// 0.2 s with the built-in gas, once with the full DEM and once with the bed frozen from 0.05 s
+// on, at the first coupling step where its fastest particle is below 0.02 m/s (it is nearly at
+// rest and the gas lifts about 0.55 of its weight; where exactly the criterion first holds
+// depends on the settled packing: 0.05 s or a few ms later), then in coupling steps of 5 ms
+// instead of 0.1 ms, the first of them ending on a multiple of 5 ms. At 0.2 s the frozen run's
+// mean particle temperature rise agrees with the full DEM's within 0.5 % (measured < 0.1 % at
+// 0.3 s), the convective heat and the gas's cooling from inlet to outlet within 0.2 % (measured
+// 0.01 and 0.02 %), the floor's conduction within 5 % (the full bed's contacts flicker:
+// measured 0.8 %); it ends at 0.2 s exactly, after ceil((0.2 - t_freeze) / 5 ms) coupling steps
+// frozen (30 from 0.05 s instead of 1500), and series.csv and run.json report the reduction
+// (frozen 1, 0.2 - t_freeze s frozen, no thaw). A frozen run stopped at 0.1 s and resumed to
+// 0.2 s writes a series.csv byte-identical to the uninterrupted frozen run's (the network is
+// checkpointed).
 TEST(FrozenBedRun, DemoAgreesWithTheFullDemAndResumesBitIdentical) {
   TempDir tmp;
   const ProcessResult full = run_process(demo_run(tmp.path() / "full", "0.2", false), 600);
   ASSERT_EQ(full.exit_code, 0) << full.output;
   const ProcessResult frozen = run_process(demo_run(tmp.path() / "frozen", "0.2", true), 600);
   ASSERT_EQ(frozen.exit_code, 0) << frozen.output;
-  EXPECT_NE(frozen.output.find("the bed froze at t = 0.05 s"), std::string::npos) << frozen.output;
+  const double t_freeze = freeze_time(frozen.output);
+  ASSERT_GE(t_freeze, 0.05 - 1e-12) << frozen.output;
+  ASSERT_LT(t_freeze, 0.1) << frozen.output;  // the split run below stops at 0.1 s, frozen
+  const long frozen_steps = std::lround(std::ceil((0.2 - t_freeze) / 0.005 - 1e-9));
+  const long full_steps = std::lround(t_freeze / 1e-4);
 
   const Csv a = read_csv(tmp.path() / "full" / "series.csv");
   const Csv b = read_csv(tmp.path() / "frozen" / "series.csv");
@@ -53,7 +70,7 @@ TEST(FrozenBedRun, DemoAgreesWithTheFullDemAndResumesBitIdentical) {
   EXPECT_FALSE(a.has("frozen"));
   ASSERT_TRUE(b.has("frozen"));
   EXPECT_EQ(b["frozen"].back(), 1.0);
-  EXPECT_NEAR(b["frozen_seconds"].back(), 0.15, 1e-9);
+  EXPECT_NEAR(b["frozen_seconds"].back(), 0.2 - t_freeze, 1e-9);
   EXPECT_EQ(b["thaws"].back(), 0.0);
   EXPECT_LT(b["lift_ratio"].back(), 0.9);
   const double T0 = 298.15;
@@ -68,10 +85,12 @@ TEST(FrozenBedRun, DemoAgreesWithTheFullDemAndResumesBitIdentical) {
   EXPECT_LT(std::abs(b["energy_balance_error"].back()), 1e-9);
 
   const std::string run_json = read_file(tmp.path() / "frozen" / "run.json");
-  EXPECT_NE(run_json.find("\"frozen_bed\": {\"frozen\": true, \"frozen_seconds\": 0.15"),
+  EXPECT_NE(run_json.find("\"frozen_bed\": {\"frozen\": true, \"frozen_seconds\": "),
             std::string::npos)
       << run_json;
-  EXPECT_NE(run_json.find("\"coupling_steps\": 530,"), std::string::npos) << run_json;
+  EXPECT_NE(run_json.find("\"coupling_steps\": " + std::to_string(full_steps + frozen_steps) + ","),
+            std::string::npos)
+      << "freeze at " << t_freeze << " s: " << run_json;
   EXPECT_NE(read_file(tmp.path() / "full" / "run.json").find("\"coupling_steps\": 2000,"),
             std::string::npos);
 

@@ -16,6 +16,7 @@
 
 #include "bedsim/wire/channel.hpp"
 #include "bedsim/wire/message.hpp"
+#include "bedsim/wire/view.hpp"
 #include "raw_socket.hpp"
 #include "wire_test_support.hpp"
 
@@ -144,6 +145,49 @@ TEST(SharedMemoryRegions, AnUnreadMessageIsNeverOverwritten) {
   hub.send(pb::ROLE_DEM, out);
   dem.receive(in, kPatience);
   EXPECT_EQ(hub.counts().sent_shared, 5u);
+}
+
+// Scenario: the hub sends 6 messages whose bytes do not parse (raw bytes through send_bytes)
+// to a shared-memory DEM, which refuses each as Malformed, alternately receiving into an
+// envelope and into a view. A refused message frees its region all the same: all 6 and a
+// valid step after them go through shared memory (with the hub's 4 regions, refused messages
+// left held would send the 5th inline), and the step arrives exact.
+TEST(SharedMemoryRegions, AMessageThatDoesNotParseStillFreesItsRegion) {
+  testing::TempDir dir;
+  Hub hub(ipc_endpoint(dir.path(), "hub"));
+  Peer dem(hub.endpoint(), pb::ROLE_DEM, testing::with_shared_memory());
+  testing::send_hello(dem, kProgram);
+  hub.receive(kPatience);
+
+  const std::string garbage(4096, '\xff');  // a tag varint longer than ten bytes
+  pb::Envelope in;
+  EnvelopeView view;
+  for (int k = 0; k < 6; ++k) {
+    hub.send_bytes(pb::ROLE_DEM, garbage);
+    std::string message;
+    const ErrorKind kind = error_of(
+        [&] {
+          if (k % 2 == 0) {
+            dem.receive(in, kPatience);
+          } else {
+            dem.receive(view, kPatience);
+          }
+        },
+        message);
+    EXPECT_EQ(kind, ErrorKind::Malformed) << k << ": " << message;
+  }
+  EXPECT_EQ(hub.counts().sent_shared, 6u);
+  EXPECT_EQ(hub.counts().sent_inline, 0u);
+
+  testing::Random rng(11);
+  const auto step = testing::StepToParticles::random(rng, 700, true);
+  pb::Envelope out;
+  step.fill(*out.mutable_fluid_to_particle());
+  hub.send(pb::ROLE_DEM, out);
+  dem.receive(in, kPatience);
+  step.expect_in(in.fluid_to_particle());
+  EXPECT_EQ(hub.counts().sent_shared, 7u);
+  EXPECT_EQ(dem.counts().received_shared, 1u);  // the refused ones are not counted
 }
 
 // Scenario: a fake hub (a raw ROUTER) catches the descriptor of a real shared-memory Hello;
