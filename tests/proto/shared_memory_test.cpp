@@ -115,16 +115,25 @@ TEST_P(SharedMemory, StepsBothWaysExactThroughSharedMemory) {
 INSTANTIATE_TEST_SUITE_P(Transports, SharedMemory, ::testing::Values("ipc", "tcp"),
                          [](const auto& param_info) { return param_info.param; });
 
+// A hub and a shared-memory DEM peer that has said Hello to it (ipc).
+struct HubAndSharedDem {
+  testing::TempDir dir;
+  Hub hub{ipc_endpoint(dir.path(), "hub")};
+  Peer dem{hub.endpoint(), pb::ROLE_DEM, testing::with_shared_memory()};
+  HubAndSharedDem() {
+    testing::send_hello(dem, kProgram);
+    hub.receive(kPatience);
+  }
+};
+
 // Scenario: the hub sends 7 different steps to a shared-memory DEM that reads none of them
 // yet. The hub has 4 regions: the first 4 go through them, and since none of them has been
 // read, the last 3 go inline instead of overwriting one. The DEM then reads all 7 exact, in
 // order; the regions are free again and the next message uses one.
 TEST(SharedMemoryRegions, AnUnreadMessageIsNeverOverwritten) {
-  testing::TempDir dir;
-  Hub hub(ipc_endpoint(dir.path(), "hub"));
-  Peer dem(hub.endpoint(), pb::ROLE_DEM, testing::with_shared_memory());
-  testing::send_hello(dem, kProgram);
-  hub.receive(kPatience);
+  HubAndSharedDem wire;
+  Hub& hub = wire.hub;
+  Peer& dem = wire.dem;
 
   testing::Random rng(9);
   std::vector<testing::StepToParticles> sent;
@@ -153,11 +162,9 @@ TEST(SharedMemoryRegions, AnUnreadMessageIsNeverOverwritten) {
 // valid step after them go through shared memory (with the hub's 4 regions, refused messages
 // left held would send the 5th inline), and the step arrives exact.
 TEST(SharedMemoryRegions, AMessageThatDoesNotParseStillFreesItsRegion) {
-  testing::TempDir dir;
-  Hub hub(ipc_endpoint(dir.path(), "hub"));
-  Peer dem(hub.endpoint(), pb::ROLE_DEM, testing::with_shared_memory());
-  testing::send_hello(dem, kProgram);
-  hub.receive(kPatience);
+  HubAndSharedDem wire;
+  Hub& hub = wire.hub;
+  Peer& dem = wire.dem;
 
   const std::string garbage(4096, '\xff');  // a tag varint longer than ten bytes
   pb::Envelope in;
