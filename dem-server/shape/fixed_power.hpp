@@ -2,7 +2,8 @@
 // transcendental calls of the contact solver's inner loop (docs/contact.md, "Powers"):
 //   (1 + q)^(+-1/n) for q in [0, 1]   the gauge's root and the support map's scale,
 //   x^(1/n) for x in [0, 1]           the support map's cross ratio (n = s - 1).
-// std::pow takes 20-25 ns here; these take a table lookup and one short polynomial.
+// std::pow was 13-15 % of the settled fixed bed's DEM step (docs/performance.md); these take a
+// table lookup and one short polynomial.
 //
 // Method (our own; the reduction is the textbook one, e.g. Muller, "Elementary Functions",
 // 3rd ed., 2016, ch. 6 and 11). [0, 1] is cut into 32 intervals of width 1/32 with centres c_j;

@@ -244,7 +244,7 @@ struct Hub::Impl {
   }
 
   template <typename Fill>
-  void send_payload(pb::Role to, std::size_t size, Fill&& fill) {
+  void send_payload(pb::Role to, std::size_t size, Fill&& fill, bool may_share = true) {
     if (!is_peer_role(to)) {
       throw WireError(ErrorKind::Protocol, std::string("the hub sends to 'dem' or 'fluid', not '") +
                                                role_name(to) + "'");
@@ -262,8 +262,9 @@ struct Hub::Impl {
                           "that its process runs and connects to this endpoint");
     }
     detail::Outgoing body;
-    const bool via_shared = detail::build_outgoing(buffers, state(to).shared ? &shm_out : nullptr,
-                                                   size, std::forward<Fill>(fill), body);
+    const bool via_shared =
+        detail::build_outgoing(buffers, state(to).shared && may_share ? &shm_out : nullptr, size,
+                               std::forward<Fill>(fill), body);
     const std::size_t id_size = std::strlen(id);
     const auto deadline =
         std::chrono::steady_clock::now() + std::chrono::milliseconds(options.heartbeat_timeout_ms);
@@ -347,8 +348,9 @@ void Hub::send(pb::Role to, pb::Envelope& envelope) {
   const std::uint64_t sequence = impl_->sequence + 1;
   detail::stamp(envelope, pb::ROLE_ORCHESTRATOR, to, sequence);
   const std::size_t size = detail::encoded_size(envelope);
-  impl_->send_payload(to, size,
-                      [&envelope, size](char* out) { detail::encode(envelope, out, size); });
+  impl_->send_payload(
+      to, size, [&envelope, size](char* out) { detail::encode(envelope, out, size); },
+      detail::may_share(envelope));
   impl_->sequence = sequence;
 }
 

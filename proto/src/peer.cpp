@@ -170,8 +170,8 @@ struct Peer::Impl {
     const std::size_t size = detail::encoded_size(envelope);
     const auto encode = [&envelope, size](char* out) { detail::encode(envelope, out, size); };
     detail::Outgoing body;
-    const bool via_shared =
-        detail::build_outgoing(buffers, shared ? &shm_out : nullptr, size, encode, body);
+    const bool via_shared = detail::build_outgoing(
+        buffers, shared && detail::may_share(envelope) ? &shm_out : nullptr, size, encode, body);
     body.frame(0, frame_out);
     const int more = body.frames() > 1 ? ZMQ_SNDMORE : 0;
     const auto deadline =

@@ -25,6 +25,7 @@
 #include <utility>
 #include <vector>
 
+#include "bedsim/proto/coupling.pb.h"
 #include "zmq_socket.hpp"
 
 namespace bedsim::wire::detail {
@@ -125,6 +126,13 @@ class ShmReader {
   std::uint64_t current_generation_ = 0;
   std::uint64_t opens_ = 0;
 };
+
+/// Whether an envelope may go through shared memory: an Error or an Ack is often a process's
+/// last message before it exits, and a receiver cannot open an exited sender's region (its
+/// /proc/PID/fd link is gone: the error would replace the message). Both are small: inline.
+inline bool may_share(const pb::Envelope& envelope) {
+  return !envelope.has_error() && !envelope.has_ack();
+}
 
 /// What a Hub and a Peer do with every message they send: `size` bytes written by
 /// `fill(char*)` go into a region of `shm` and `body` carries the descriptor, or, with `shm`

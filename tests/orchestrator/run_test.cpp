@@ -292,12 +292,16 @@ TEST(BedsimRun, InterruptDuringTheSettlingStopsAtOnce) {
   });
   // The hub by its own run directory (other tests run the same demo at the same time).
   const std::string needle = "--end-time 0.001 --out " + tmp.str("run");
+  // Exactly one: while bedsim forks bedsim-dem, the child shares its command line until exec.
   std::vector<pid_t> hub;
-  for (int i = 0; i < 300 && hub.empty(); ++i) {
+  for (int i = 0; i < 300 && hub.size() != 1; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     hub = pids_of(needle);
   }
-  ASSERT_EQ(hub.size(), 1u);
+  if (hub.size() != 1) {
+    runner.join();
+    FAIL() << hub.size() << " processes run " << needle;
+  }
   std::this_thread::sleep_for(std::chrono::seconds(2));  // inserted, settling
   const auto t_int = std::chrono::steady_clock::now();
   ::kill(hub[0], SIGINT);

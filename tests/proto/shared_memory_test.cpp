@@ -156,6 +156,40 @@ TEST(SharedMemoryRegions, AnUnreadMessageIsNeverOverwritten) {
   EXPECT_EQ(hub.counts().sent_shared, 5u);
 }
 
+// Scenario: with shared memory on both ways, an Error and an Ack go through the socket (often
+// a process's last words before it exits, when its region can no longer be opened), from the
+// peer and from the hub; a step after them goes through shared memory again.
+TEST(SharedMemoryRegions, ErrorsAndAcksGoInline) {
+  HubAndSharedDem wire;
+  pb::Envelope error, ack, in;
+  error.mutable_error()->set_code(pb::Error::CODE_BAD_MESSAGE);
+  error.mutable_error()->set_message("a torn checkpoint");
+  ack.mutable_ack()->set_of_sequence(1);
+  wire.dem.send(error, pb::ROLE_ORCHESTRATOR);
+  wire.dem.send(ack, pb::ROLE_ORCHESTRATOR);
+  EXPECT_EQ(wire.hub.receive(in, kPatience), pb::ROLE_DEM);
+  EXPECT_EQ(in.error().message(), "a torn checkpoint");
+  wire.hub.receive(in, kPatience);
+  EXPECT_TRUE(in.has_ack());
+  const std::uint64_t dem_shared = wire.dem.counts().sent_shared;  // its Hello
+  EXPECT_EQ(wire.dem.counts().sent_inline, 2u);
+  wire.hub.send(pb::ROLE_DEM, ack);
+  wire.dem.receive(in, kPatience);
+  EXPECT_TRUE(in.has_ack());
+  EXPECT_EQ(wire.hub.counts().sent_inline, 1u);
+  EXPECT_EQ(wire.hub.counts().sent_shared, 0u);
+
+  testing::Random rng(12);
+  const auto step = testing::StepToParticles::random(rng, 300, true);
+  pb::Envelope out;
+  step.fill(*out.mutable_fluid_to_particle());
+  wire.hub.send(pb::ROLE_DEM, out);
+  wire.dem.receive(in, kPatience);
+  step.expect_in(in.fluid_to_particle());
+  EXPECT_EQ(wire.hub.counts().sent_shared, 1u);
+  EXPECT_EQ(wire.dem.counts().sent_shared, dem_shared);
+}
+
 // Scenario: the hub sends 6 messages whose bytes do not parse (raw bytes through send_bytes)
 // to a shared-memory DEM, which refuses each as Malformed, alternately receiving into an
 // envelope and into a view. A refused message frees its region all the same: all 6 and a

@@ -85,14 +85,15 @@ TEST_P(Exchange, ThousandStepsBothDirectionsExact) {
   parse_envelope(hub.receive(kPatience).bytes, in);
   EXPECT_TRUE(in.has_ack());
   EXPECT_EQ(fluid.wait(kPatience), 0);
-  // Through shared memory: every message both ways (Hello, 1000 steps, Ack; the hub's Hello,
-  // 1000 steps, STOP), each read before the next was sent, so none had to go inline.
+  // Through shared memory: every message both ways but the peer's closing Ack, which always
+  // goes inline (docs/transport.md): Hello and 1000 steps; the hub's Hello, 1000 steps, STOP;
+  // each read before the next was sent, so none had to go inline for want of a region.
   const TransferCounts counts = hub.counts();
-  const std::uint64_t shared = param.shared() ? 1002 : 0;
-  EXPECT_EQ(counts.received_shared, shared);
-  EXPECT_EQ(counts.sent_shared, shared);
-  EXPECT_EQ(counts.received_inline, 1002 - shared);
-  EXPECT_EQ(counts.sent_inline, 1002 - shared);
+  const std::uint64_t received = param.shared() ? 1001 : 0, sent = param.shared() ? 1002 : 0;
+  EXPECT_EQ(counts.received_shared, received);
+  EXPECT_EQ(counts.sent_shared, sent);
+  EXPECT_EQ(counts.received_inline, 1002 - received);
+  EXPECT_EQ(counts.sent_inline, 1002 - sent);
 }
 
 // With "_shm" the peer process sends through shared memory, and the hub answers the same way.
@@ -151,8 +152,9 @@ TEST_P(Forward, DemAndFluidThroughHubRecordedAsBytes) {
     recorder.flush();
   }
   EXPECT_EQ(forwarded.size(), 600u);
-  // Both Hellos, the 600 steps and the DEM's "done" came through shared memory (or none did).
-  EXPECT_EQ(hub.counts().received_shared, param.shared() ? 603u : 0u);
+  // Both Hellos and the 600 steps came through shared memory (or none did); the DEM's "done"
+  // Ack came inline, as every Ack does.
+  EXPECT_EQ(hub.counts().received_shared, param.shared() ? 602u : 0u);
   stop(hub, pb::ROLE_DEM);
   stop(hub, pb::ROLE_FLUID);
   // Each peer answers STOP with an Ack and exits; the first to exit may be reported gone
