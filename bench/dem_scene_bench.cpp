@@ -153,6 +153,10 @@ int main(int argc, char** argv) {
     return v[v.size() / 2];
   };
   const EngineCounters& last = cold.last;
+  const NarrowPhaseStats& nc = last.narrow;
+  auto share = [&](std::uint64_t k) {
+    return nc.calls > 0 ? 100.0 * static_cast<double>(k) / static_cast<double>(nc.calls) : 0.0;
+  };
   const double total = last.seconds_integration + last.seconds_list + last.seconds_pairs + last.seconds_particles;
   std::cout << fmt::format(
       "scene {} ({} particles, poured for {:.3f} s, then max speed {:.3g} m/s), {} threads, {} "
@@ -164,14 +168,23 @@ int main(int argc, char** argv) {
       "  time shares: pairs (box test + narrow phase + force) {:.1f} %, particle pass (sums, "
       "walls) {:.1f} %, list rebuilds {:.1f} %, integration {:.1f} %\n"
       "  memory per particle           {} bytes\n"
-      "  narrow phase: fallbacks {}, failures {} (cumulative in the last repeat)\n",
+      "  narrow phase: fallbacks {}, failures {} (cumulative in the last repeat)\n"
+      "  narrow phase, last repeat: {} calls; common normal from the last step {:.1f} %, midway "
+      "warm {:.1f} % and cold {:.1f} % ({:.2f} Newton iterations per converged one), homotopy "
+      "{}; flat {:.1f} %\n",
       scene, settled.particles.size(), extras["settle_time"], extras["settle_max_speed"], threads,
       steps, repeats,
       median(cold.rates), median(cold.contact_rates), cold.contacts_per_particle,
       median(cold.narrow_rates), cold.pairs_per_particle, cold.box_per_particle,
       100.0 * last.seconds_pairs / total, 100.0 * last.seconds_particles / total,
       100.0 * last.seconds_list / total, 100.0 * last.seconds_integration / total, cold.memory,
-      last.narrow.fallback, last.narrow.failures);
+      last.narrow.fallback, last.narrow.failures, nc.calls, share(nc.common_normal_warm),
+      share(nc.converged_warm), share(nc.converged_cold),
+      nc.converged_warm + nc.converged_cold > 0
+          ? static_cast<double>(nc.iterations) /
+                static_cast<double>(nc.converged_warm + nc.converged_cold)
+          : 0.0,
+      nc.homotopy, share(nc.flat));
   if (with_heat) {
     const double off = median(cold.rates), on = median(hot.rates);
     std::cout << fmt::format(

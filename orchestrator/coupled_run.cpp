@@ -379,6 +379,9 @@ class CoupledRun {
   Clock::time_point last_checkpoint_ = Clock::now();
   double wall_before_ = 0.0;
   std::uint64_t steps_this_sitting_ = 0;
+  // Acks and Errors sent and received by the hub: they always travel inline (a process's last
+  // words: docs/transport.md), so run.json reports them beside the inline count.
+  std::uint64_t acks_and_errors_ = 0;
   // This sitting's wall time per side of the lock-step loop, from the hub's clock: from a
   // FluidToParticle forwarded to the DEM until its ParticleToFluid arrived (the DEM's steps,
   // its mapping and messages), from that ParticleToFluid forwarded to the fluid until its
@@ -452,6 +455,7 @@ void CoupledRun::peer_lost(pb::Role who, const std::string& what, double wait_s)
 }
 
 void CoupledRun::send(pb::Role to, pb::Envelope& env) {
+  if (env.has_ack() || env.has_error()) ++acks_and_errors_;
   try {
     hub_->send(to, env);
   } catch (const wire::WireError& e) {
@@ -535,6 +539,7 @@ const pb::Envelope& CoupledRun::await(pb::Role from, pb::Envelope::PayloadCase e
       throw;
     }
     wire::parse_envelope(frame.bytes, in_);
+    if (in_.has_ack() || in_.has_error()) ++acks_and_errors_;
     if (recorder_) record(in_.sequence(), frame.from, in_.receiver(), frame.bytes);
     if (in_.payload_case() == pb::Envelope::kProgress) {
       progress_.note(wire::role_name(frame.from), in_.progress().message());
@@ -948,8 +953,10 @@ void CoupledRun::write_run_json(const std::string& status, const std::string& me
   if (hub_) {
     // How the messages travelled this sitting (docs/transport.md, "Shared memory").
     const wire::TransferCounts c = hub_->counts();
-    j += fmt::format("  \"wire\": {{\"messages_shared_memory\": {}, \"messages_inline\": {}}},\n",
-                     c.sent_shared + c.received_shared, c.sent_inline + c.received_inline);
+    j += fmt::format("  \"wire\": {{\"messages_shared_memory\": {}, \"messages_inline\": {}, "
+                     "\"acks_and_errors\": {}}},\n",
+                     c.sent_shared + c.received_shared, c.sent_inline + c.received_inline,
+                     acks_and_errors_);
   }
   j += fmt::format("  \"models_dem\": {},\n  \"models_fluid\": {},\n", json_string(p_.dem_report),
                    json_string(p_.fluid_report));

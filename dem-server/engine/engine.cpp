@@ -380,8 +380,9 @@ void Engine::pair_pass() {
 
 #pragma omp parallel reduction(+ : box_tests, narrow_calls, contacts) if (n >= kParallelParticles)
   {
-    NarrowPhaseStats& stats = thread_stats_[static_cast<std::size_t>(omp_get_thread_num())];
-#pragma omp for schedule(dynamic, 32)
+    // Counted on the thread's stack and added once: the per-thread totals lie side by side.
+    NarrowPhaseStats stats;
+#pragma omp for schedule(dynamic, 32) nowait
     for (std::size_t i = 0; i < n; ++i) {
       const ParticleType& ti = types_[p_.type[i]];
       const Pose pose_i{p_.x[i], p_.R[i]};
@@ -503,6 +504,7 @@ void Engine::pair_pass() {
         pair_touching_[p] = 1;
       }
     }
+    thread_stats_[static_cast<std::size_t>(omp_get_thread_num())].add(stats);
   }
   counters_.pairs = list_.pair_count();
   counters_.box_tests = box_tests;

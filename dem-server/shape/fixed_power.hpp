@@ -27,7 +27,6 @@ class UnitPower {
   UnitPower() = default;
   explicit UnitPower(double e);
 
-  double exponent() const { return e_; }
   double operator()(double q) const {
     if (!(q > 0.0 && q <= 1.0)) return q == 0.0 ? 1.0 : std::pow(1.0 + q, e_);
     const int j = q < 1.0 ? static_cast<int>(q * kIntervals) : kIntervals - 1;

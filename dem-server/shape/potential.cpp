@@ -33,16 +33,11 @@ void ball2_support(double g1, double g2, double p, const FixedRoots* root, const
   y2 = g1 >= g2 ? t * ymax : ymax;
 }
 
-// The dual norm ||(g1, g2)||_q of g >= 0 for the p-ball, as in ball2_support.
+// The dual norm ||(g1, g2)||_q of g >= 0 for the p-ball.
 double dual_norm(double g1, double g2, double p, const FixedRoots* root, const FixedRoots* root_m) {
-  const double m = std::max(g1, g2);
-  if (!(m > 0.0)) return 0.0;
-  if (p == 2.0) return std::sqrt(g1 * g1 + g2 * g2);
-  const double ratio = std::min(g1, g2) / m;
-  const double t = root_m != nullptr ? root_m->nth_root(ratio) : std::pow(ratio, 1.0 / (p - 1.0));
-  const double rq = ratio * t;
-  const double ymax = root != nullptr ? root->inverse_root(rq) : std::pow(1.0 + rq, -1.0 / p);
-  return m * (1.0 + rq) * ymax;
+  double y1, y2, dual;
+  ball2_support(g1, g2, p, root, root_m, y1, y2, dual);
+  return dual;
 }
 
 }  // namespace

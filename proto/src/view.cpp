@@ -72,30 +72,28 @@ const google::protobuf::Descriptor* step_payload(int envelope_field) {
   return nullptr;
 }
 
-}  // namespace
+// The repeated double fields of a step payload, from its descriptor, once per payload type
+// (field numbers below kArrayFlags; EnvelopeView::parse_in_place checks the size agrees).
+constexpr std::size_t kArrayFlags = 16;
+using ArrayFlags = std::array<bool, kArrayFlags>;
 
-// The repeated double fields of a step payload, from its descriptor, once per payload type.
-EnvelopeView::Flags EnvelopeView::array_fields(const google::protobuf::Descriptor* payload) {
-  Flags flags{};
+ArrayFlags array_fields(const google::protobuf::Descriptor* payload) {
+  ArrayFlags flags{};
   for (int i = 0; i < payload->field_count(); ++i) {
     const google::protobuf::FieldDescriptor* f = payload->field(i);
     if (f->is_repeated() && f->type() == google::protobuf::FieldDescriptor::TYPE_DOUBLE &&
-        f->number() < static_cast<int>(kFields)) {
+        f->number() < static_cast<int>(kArrayFlags)) {
       flags[static_cast<std::size_t>(f->number())] = true;
     }
   }
   return flags;
 }
-const EnvelopeView::Flags& EnvelopeView::array_fields_to_fluid() {
-  static const Flags flags = array_fields(pb::ParticleToFluid::descriptor());
-  return flags;
-}
-const EnvelopeView::Flags& EnvelopeView::array_fields_to_particles() {
-  static const Flags flags = array_fields(pb::FluidToParticle::descriptor());
-  return flags;
-}
 
-namespace {
+const ArrayFlags& array_fields_of(int envelope_field) {
+  static const ArrayFlags to_fluid = array_fields(pb::ParticleToFluid::descriptor());
+  static const ArrayFlags to_particles = array_fields(pb::FluidToParticle::descriptor());
+  return envelope_field == pb::Envelope::kParticleToFluidFieldNumber ? to_fluid : to_particles;
+}
 
 const std::uint8_t* bytes_at(const char* data) {
   return reinterpret_cast<const std::uint8_t*>(data);
@@ -132,8 +130,8 @@ bool EnvelopeView::parse_in_place(const char* data, std::size_t size) {
       return false;
     }
     const char* body = data + in.CurrentPosition();
-    is_array_ = field == pb::Envelope::kParticleToFluidFieldNumber ? array_fields_to_fluid()
-                                                                   : array_fields_to_particles();
+    static_assert(kArrayFlags == kFields, "one flag per array slot");
+    is_array_ = array_fields_of(field);
     // The payload's fields: arrays remembered, the rest copied.
     payload_.clear();
     std::array<bool, kFields> seen{};

@@ -78,6 +78,12 @@ class Faults : public ::testing::Test {
       EXPECT_EQ(read_file(run / snapshot), read_file(reference() / snapshot)) << snapshot;
     }
   }
+  // `bedsim resume run` finishes the run with the reference's results.
+  static void expect_resumes_to_the_reference(const fs::path& run) {
+    const ProcessResult resumed = run_process({bin("bedsim"), "resume", run.string()}, 300);
+    ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+    expect_same_results(run);
+  }
 
  private:
   static std::unique_ptr<TempDir> reference_;
@@ -149,9 +155,7 @@ TEST_F(Faults, FluidKilledWithSigtermIsNamedAndTheRunResumesBitIdentical) {
       << killed.output;
   EXPECT_TRUE(contains(killed.output, "is intact: `bedsim resume")) << killed.output;
   EXPECT_FALSE(process_alive(dem)) << "bedsim-dem left behind";
-  const ProcessResult resumed = run_process({bin("bedsim"), "resume", run.out.string()}, 300);
-  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
-  expect_same_results(run.out);
+  expect_resumes_to_the_reference(run.out);
 }
 
 // Scenario: bedsim itself is killed with SIGKILL (it can do nothing about it). Both children
@@ -176,9 +180,7 @@ TEST_F(Faults, KilledBedsimTakesItsChildrenWithItAndTheRunResumes) {
   EXPECT_FALSE(process_alive(dem));
   EXPECT_FALSE(process_alive(fluid));
   EXPECT_LT(gone, 5.0);
-  const ProcessResult resumed = run_process({bin("bedsim"), "resume", run.out.string()}, 300);
-  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
-  expect_same_results(run.out);
+  expect_resumes_to_the_reference(run.out);
 }
 
 // Scenario: bedsim-dem is stopped (SIGSTOP: alive, silent). Its heartbeats stop, and after
@@ -205,9 +207,7 @@ TEST_F(Faults, StoppedDemIsFoundByTheHeartbeatAndEnded) {
   EXPECT_TRUE(contains(stopped.output, "stopped: by SIGSTOP")) << stopped.output;
   EXPECT_FALSE(process_alive(dem)) << "the stopped bedsim-dem was left behind";
   EXPECT_FALSE(process_alive(fluid)) << "bedsim-fluid was left behind";
-  const ProcessResult resumed = run_process({bin("bedsim"), "resume", run.out.string()}, 300);
-  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
-  expect_same_results(run.out);
+  expect_resumes_to_the_reference(run.out);
 }
 
 // A tmpfs of `kib` KiB mounted at `dir` for the test (root only), unmounted with the object.
@@ -258,9 +258,7 @@ TEST_F(Faults, DiskFullStopsWithAClearErrorAndKeepsTheCheckpoint) {
   EXPECT_EQ(kept[0], read_file(out / "checkpoints" / "latest"));
   const fs::path copy = tmp.path() / "copy";
   copy_run(out, copy);
-  const ProcessResult resumed = run_process({bin("bedsim"), "resume", copy.string()}, 300);
-  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
-  expect_same_results(copy);
+  expect_resumes_to_the_reference(copy);
 }
 
 // Scenario: --out names a directory on a read-only disk (as root, file modes do not stop a
@@ -343,10 +341,15 @@ TEST_F(Faults, ChildrenShareMemoryAndSleepWhileWaitingAndNeitherChangesTheResult
   const ProcessResult done = run.finish();
   ASSERT_EQ(done.exit_code, 0) << done.output;
   const std::string json = read_file(run.out / "run.json");
-  // Inline only when a reader left four messages unread (none seen: the demo sent 12,149).
+  // Inline: the Acks and Errors (always), and a message whose sender found its four regions
+  // unread (none seen: the demo sent 12,149). The Acks answer the checkpoints, one every
+  // 0.5 s of wall, so their number grows on a loaded machine.
   const double shared = json_number(json, "messages_shared_memory");
+  const double acks = json_number(json, "acks_and_errors");
   EXPECT_GT(shared, 1000.0) << json.substr(0, 2000);
-  EXPECT_LE(json_number(json, "messages_inline"), 0.01 * shared);
+  EXPECT_GT(acks, 0.0) << json.substr(0, 2000);
+  EXPECT_GE(json_number(json, "messages_inline"), acks);
+  EXPECT_LE(json_number(json, "messages_inline") - acks, 0.01 * shared);
 
   std::vector<std::string> argv = {"env", "BEDSIM_SHARED_MEMORY=0", "OMP_WAIT_POLICY=active"};
   const std::vector<std::string> rest = run_argv(tmp.path() / "socket");

@@ -74,11 +74,7 @@ class EnvelopeView {
   pb::Envelope envelope_;
   static constexpr std::size_t kFields = 16;
   std::array<DoubleArray, kFields> arrays_{};
-  using Flags = std::array<bool, kFields>;
-  Flags is_array_{};  // a repeated double of the payload
-  static Flags array_fields(const google::protobuf::Descriptor* payload);
-  static const Flags& array_fields_to_fluid();
-  static const Flags& array_fields_to_particles();
+  std::array<bool, kFields> is_array_{};  // a repeated double of the payload
   std::string rest_;                      // the bytes of every field but the arrays, re-encoded
   std::string payload_;                   // scratch: the payload's fields but the arrays
   std::string canonical_;                 // an irregular encoding re-encoded (see parse)
