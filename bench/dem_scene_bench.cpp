@@ -1,13 +1,15 @@
 // Times the DEM on settled beds of the paper's cylinders (issue: DEM core benchmark).
 //
-//   dem_scene_bench --scene fixed-bed|fluidized-bed [--threads N] [--steps S] [--repeats R]
-//                   [--cache DIR] [--count N] [--heat]
+//   dem_scene_bench --scene fixed-bed|fluidized-bed | --case FILE [--lammps-dump FILE]
+//                   [--threads N] [--steps S] [--repeats R] [--cache DIR] [--count N] [--heat]
 //
-// The bed is built from the case file (cases/<scene>/<scene>.toml: particles, walls, contact
-// law, time step), poured and settled once, and cached as a checkpoint in --cache (default
-// build/bench-cache). Then R repeats of S steps are timed from the settled state; the report
-// gives the median particle-steps per second, contact evaluations per second, the share of
-// time per phase and the memory per particle.
+// The bed is built from the case file (cases/<scene>/<scene>.toml, or --case: particles,
+// walls, contact law, time step), poured and settled once, and cached as a checkpoint in
+// --cache (default build/bench-cache). Or, with --lammps-dump, the bed is another program's:
+// the positions and velocities of a LAMMPS/LIGGGHTS custom dump (bench/peer-spheres). Then R
+// repeats of S steps are timed from the settled state; the report gives the median
+// particle-steps per second, contact evaluations per second, the share of time per phase and
+// the memory per particle.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <omp.h>
@@ -50,7 +52,16 @@ int main(int argc, char** argv) {
   std::string scene = "fixed-bed", cache = "build/bench-cache";
   int threads = 1, steps = 2000, repeats = 5;
   std::size_t count = 0;
-  app.add_option("--scene", scene)->check(CLI::IsMember({"fixed-bed", "fluidized-bed"}));
+  std::string case_file, dump_file;
+  auto* scene_opt =
+      app.add_option("--scene", scene)->check(CLI::IsMember({"fixed-bed", "fluidized-bed"}));
+  app.add_option("--case", case_file, "A case file instead of --scene (its DEM part)")
+      ->check(CLI::ExistingFile)
+      ->excludes(scene_opt);
+  app.add_option("--lammps-dump", dump_file,
+                 "Time the bed of this LAMMPS/LIGGGHTS custom dump (columns id x y z vx vy vz "
+                 "omegax omegay omegaz, one particle type) instead of pouring one")
+      ->check(CLI::ExistingFile);
   app.add_option("--threads", threads);
   app.add_option("--steps", steps);
   app.add_option("--repeats", repeats);
@@ -65,7 +76,9 @@ int main(int argc, char** argv) {
   app.add_flag("--heat", with_heat, "Also time the steps with heat transfer on; report the overhead");
   CLI11_PARSE(app, argc, argv);
 
-  DemCase heated = load_scene(scene, count);
+  if (!case_file.empty()) scene = fs::path(case_file).stem().string();
+  DemCase heated = case_file.empty() ? load_scene(scene, count)
+                                     : bedsim::bench::load_case_file(case_file, count);
   if (with_heat && !heated.settings.heat.enabled) {
     std::cerr << "the case has heat transfer off: --heat measures nothing\n";
     return 2;
@@ -78,7 +91,33 @@ int main(int argc, char** argv) {
   const std::string file = bedsim::bench::settled_file(cache, scene, n);
   const std::string tag = bedsim::bench::settled_tag(scene, n);
   omp_set_num_threads(2);
-  if (!fs::exists(file)) {
+  CheckpointExtras extras;
+  Engine::State settled;
+  if (!dump_file.empty()) {
+    // Another program's bed: its particles where it left them, at rest orientation (spheres).
+    bedsim::bench::DumpBed bed;
+    try {
+      bed = bedsim::bench::read_lammps_dump(dump_file);
+    } catch (const std::exception& err) {
+      std::cerr << "dem_scene_bench: " << err.what() << "\n";
+      return 2;
+    }
+    if (c.types.size() != 1) {
+      std::cerr << "--lammps-dump: the case has " << c.types.size()
+                << " particle types; a dump is read as one\n";
+      return 2;
+    }
+    Engine e = make_engine(c);
+    const double t0 = c.insertions.at(0).temperature;
+    for (std::size_t i = 0; i < bed.x.size(); ++i) {
+      e.add_particle(0, bed.x[i], Quat::Identity(), bed.v[i], bed.omega[i], t0);
+    }
+    e.save_state(settled);
+    extras["settle_time"] = 0.0;
+    extras["settle_max_speed"] = e.max_speed();
+    std::cerr << fmt::format("{} particles from {} (timestep {}), max speed {:.3g} m/s\n",
+                             bed.x.size(), dump_file, bed.timestep, e.max_speed());
+  } else if (!fs::exists(file)) {
     Engine e = make_engine(c);
     const auto t0 = std::chrono::steady_clock::now();
     insert_particles(e, c.insertions[0]);
@@ -107,8 +146,7 @@ int main(int argc, char** argv) {
                              calm >= c.settle.hold_time ? "settled" : "NOT settled to the case's criterion:",
                              n, e.time(), e.max_speed(), file);
   }
-  CheckpointExtras extras;
-  const Engine::State settled = read_checkpoint(file, tag, extras);
+  if (dump_file.empty()) settled = read_checkpoint(file, tag, extras);
   omp_set_num_threads(threads);
   struct Timing {
     std::vector<double> rates, contact_rates, narrow_rates;
@@ -159,7 +197,7 @@ int main(int argc, char** argv) {
   };
   const double total = last.seconds_integration + last.seconds_list + last.seconds_pairs + last.seconds_particles;
   std::cout << fmt::format(
-      "scene {} ({} particles, poured for {:.3f} s, then max speed {:.3g} m/s), {} threads, {} "
+      "scene {} ({} particles, {} {:.3f} s, then max speed {:.3g} m/s), {} threads, {} "
       "steps x {} repeats\n"
       "  particle-steps/s (median)     {:.4g}\n"
       "  contact evaluations/s         {:.4g}   ({:.2f} touching contacts per particle, incl. walls)\n"
@@ -172,7 +210,8 @@ int main(int argc, char** argv) {
       "  narrow phase, last repeat: {} calls; common normal from the last step {:.1f} %, midway "
       "warm {:.1f} % and cold {:.1f} % ({:.2f} Newton iterations per converged one), homotopy "
       "{}; flat {:.1f} %\n",
-      scene, settled.particles.size(), extras["settle_time"], extras["settle_max_speed"], threads,
+      scene, settled.particles.size(), dump_file.empty() ? "poured for" : "from the dump, at",
+      extras["settle_time"], extras["settle_max_speed"], threads,
       steps, repeats,
       median(cold.rates), median(cold.contact_rates), cold.contacts_per_particle,
       median(cold.narrow_rates), cold.pairs_per_particle, cold.box_per_particle,

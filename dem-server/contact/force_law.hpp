@@ -38,11 +38,20 @@ struct ContactLaw {
 /// A -> B), delta (m, > 0), v_rel (m/s), dt (s); [in,out] xi: tangential spring (m).
 /// [out] normal_force: |F_n| clamped at zero (N), for friction and conduction.
 /// Returns the total force on B (N); A receives its opposite.
-inline Vec3 spring_dashpot(const ContactLaw& law, double m_eff, const Vec3& n, double delta,
-                           const Vec3& v_rel, double dt, Vec3& xi, double& normal_force) {
+/// The dashpots of a pairing: c_n = 2 zeta sqrt(m_eff k_n), c_t = 2 zeta sqrt(m_eff k_t), N s/m.
+/// They depend on the law and the two masses only: the engine keeps them per pair of types.
+struct Dashpot {
+  double c_n = 0.0, c_t = 0.0;
+};
+inline Dashpot dashpot(const ContactLaw& law, double m_eff) {
   const double damping = 2.0 * law.zeta * std::sqrt(m_eff);
-  const double c_n = damping * std::sqrt(law.k_n);
-  const double c_t = damping * std::sqrt(law.k_t);
+  return Dashpot{damping * std::sqrt(law.k_n), damping * std::sqrt(law.k_t)};
+}
+
+/// The same with the pairing's dashpots given (dashpot(law, m_eff)): bit for bit the same force.
+inline Vec3 spring_dashpot(const ContactLaw& law, const Dashpot& d, const Vec3& n, double delta,
+                           const Vec3& v_rel, double dt, Vec3& xi, double& normal_force) {
+  const double c_n = d.c_n, c_t = d.c_t;
   const double v_n = v_rel.dot(n);
   const double f_n = law.k_n * delta - c_n * v_n;
   normal_force = f_n > 0.0 ? f_n : 0.0;
@@ -66,6 +75,11 @@ inline Vec3 spring_dashpot(const ContactLaw& law, double m_eff, const Vec3& n, d
     xi = law.k_t > 0.0 ? Vec3(-(f_t + c_t * v_t) / law.k_t) : Vec3::Zero();
   }
   return f_n * n + f_t;
+}
+
+inline Vec3 spring_dashpot(const ContactLaw& law, double m_eff, const Vec3& n, double delta,
+                           const Vec3& v_rel, double dt, Vec3& xi, double& normal_force) {
+  return spring_dashpot(law, dashpot(law, m_eff), n, delta, v_rel, dt, xi, normal_force);
 }
 
 }  // namespace bedsim::dem

@@ -51,6 +51,7 @@ Engine::Engine(std::vector<Material> materials, std::vector<ParticleType> types,
     t.inv_mass = 1.0 / t.mass;
     t.inertia = rho * t.shape.inertia_per_density();
     t.inv_inertia = t.inertia.cwiseInverse();
+    t.isotropic = t.inertia.maxCoeff() - t.inertia.minCoeff() <= 1e-12 * t.inertia.maxCoeff();
     t.equivalent_radius = 0.5 * t.shape.equivalent_diameter();
     if (t.clump.active()) {
       t.bounding_radius = t.clump.bounding_radius();
@@ -279,7 +280,9 @@ void Engine::step() {
     const ParticleType& t = types_[p_.type[i]];
     kick(i, t.inv_mass, hdt, exchange, implicit_drag);
     const Quat q_start = p_.q[i];
-    p_.omega[i] = drift(p_.x[i], p_.q[i], p_.R[i], p_.v[i], p_.L[i], t.inv_inertia, dt);
+    p_.omega[i] = t.isotropic
+                      ? drift_isotropic(p_.x[i], p_.q[i], p_.R[i], p_.v[i], p_.L[i], t.inv_inertia[0], dt)
+                      : drift(p_.x[i], p_.q[i], p_.R[i], p_.v[i], p_.L[i], t.inv_inertia, dt);
     // A point at distance <= r from the centre moves at most |dx| + 2 r sin(theta / 2) in a
     // step that rotates by theta, and cos(theta / 2) = |q_start . q| for unit quaternions.
     const double c = std::min(1.0, std::abs(q_start.dot(p_.q[i])));
@@ -301,7 +304,8 @@ void Engine::step() {
   for (std::size_t i = 0; i < n; ++i) {
     const ParticleType& t = types_[p_.type[i]];
     kick(i, t.inv_mass, hdt, exchange, implicit_drag);
-    p_.omega[i] = p_.R[i] * t.inv_inertia.cwiseProduct(p_.R[i].transpose() * p_.L[i]);
+    p_.omega[i] = t.isotropic ? Vec3(t.inv_inertia[0] * p_.L[i])
+                              : Vec3(p_.R[i] * t.inv_inertia.cwiseProduct(p_.R[i].transpose() * p_.L[i]));
     if (heat) advance_heat(i, dt, exchange);
   }
   if (exchange) exchange_.elapsed += dt;
@@ -329,8 +333,21 @@ void Engine::kick(std::size_t i, double inv_mass, double hdt, bool exchange, boo
   }
 }
 
+void Engine::refresh_dashpots() {
+  const std::size_t nt = types_.size();
+  dashpots_.resize(nt * nt + nt);
+  for (std::size_t a = 0; a < nt; ++a) {
+    for (std::size_t b = 0; b < nt; ++b) {
+      const double ma = types_[a].mass, mb = types_[b].mass;
+      dashpots_[a * nt + b] = dashpot(settings_.particle_particle, ma * mb / (ma + mb));
+    }
+    dashpots_[nt * nt + a] = dashpot(settings_.particle_wall, types_[a].mass);
+  }
+}
+
 void Engine::compute_forces(bool rebuild) {
   const double t0 = omp_get_wtime();
+  refresh_dashpots();
   if (rebuild || !list_.built_for(size())) rebuild_list();
   const double t1 = omp_get_wtime();
   pair_pass();
@@ -483,9 +500,9 @@ void Engine::pair_pass() {
         ++contacts;
         const Vec3 v_rel = (p_.v[j] + p_.omega[j].cross(cp.point - p_.x[j])) -
                            (p_.v[i] + p_.omega[i].cross(cp.point - p_.x[i]));
-        const double m_eff = ti.mass * tj.mass / (ti.mass + tj.mass);
         double f_n = 0.0;
-        pr.force = spring_dashpot(law, m_eff, cp.normal, cp.overlap, v_rel, dt, ps.xi, f_n);
+        pr.force = spring_dashpot(law, pair_dashpot(p_.type[i], p_.type[j]), cp.normal, cp.overlap,
+                                  v_rel, dt, ps.xi, f_n);
         pr.point = cp.point;
         pr.normal_force = f_n;
         pr.overlap = cp.overlap;
@@ -631,16 +648,18 @@ void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double
     }
   }
   if (!touching) {
-    ws.touching = 0;
-    ws.xi.setZero();
+    if (ws.touching) {  // (a wall not touched holds no spring: nothing to write)
+      ws.touching = 0;
+      ws.xi.setZero();
+    }
     return;
   }
   ws.touching = 1;
   // The wall is body B at rest: v_rel = 0 - v_particle(point).
   const Vec3 v_rel = -(p_.v[i] + p_.omega[i].cross(cp.point - x));
   double f_n = 0.0;
-  const Vec3 f_wall = spring_dashpot(settings_.particle_wall, t.mass, cp.normal, cp.overlap,
-                                     v_rel, settings_.dt, ws.xi, f_n);
+  const Vec3 f_wall = spring_dashpot(settings_.particle_wall, wall_dashpot(p_.type[i]), cp.normal,
+                                     cp.overlap, v_rel, settings_.dt, ws.xi, f_n);
   F -= f_wall;
   T -= (cp.point - x).cross(f_wall);
   conduct(f_n, cp.overlap);
@@ -676,8 +695,8 @@ bool Engine::clump_wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, 
     any = true;
     const Vec3 v_rel = -(p_.v[i] + p_.omega[i].cross(cp.point - x));
     double f_n = 0.0;
-    const Vec3 f_wall = spring_dashpot(settings_.particle_wall, t.mass, cp.normal, cp.overlap,
-                                       v_rel, settings_.dt, xi[k], f_n);
+    const Vec3 f_wall = spring_dashpot(settings_.particle_wall, wall_dashpot(p_.type[i]),
+                                       cp.normal, cp.overlap, v_rel, settings_.dt, xi[k], f_n);
     F -= f_wall;
     T -= (cp.point - x).cross(f_wall);
     f_n_sum += f_n;
@@ -707,7 +726,7 @@ bool Engine::clump_pair(std::size_t i, std::size_t j, std::size_t p, double dt, 
   }
   gap = 0.0;
   const ContactLaw& law = settings_.particle_particle;
-  const double m_eff = ti.mass * tj.mass / (ti.mass + tj.mass);
+  const Dashpot& damping = pair_dashpot(p_.type[i], p_.type[j]);
   scratch.clear();
   std::size_t old = 0;  // the springs of the last step, in (ia, ib) order: merged
   Vec3 force = Vec3::Zero(), moment_i = Vec3::Zero();
@@ -735,7 +754,7 @@ bool Engine::clump_pair(std::size_t i, std::size_t j, std::size_t p, double dt, 
         const Vec3 v_rel = (p_.v[j] + p_.omega[j].cross(point - xb)) -
                            (p_.v[i] + p_.omega[i].cross(point - xa));
         double f_n = 0.0;
-        const Vec3 f = spring_dashpot(law, m_eff, n, s.overlap, v_rel, dt, s.xi, f_n);
+        const Vec3 f = spring_dashpot(law, damping, n, s.overlap, v_rel, dt, s.xi, f_n);
         force += f;
         moment_i += (point - xa).cross(f);
         point_sum += point;

@@ -355,6 +355,12 @@ class Engine {
   ExchangeIntegrals exchange_;
   EngineCounters counters_;
   std::vector<NarrowPhaseStats> thread_stats_;
+  // The contact dashpots per pairing, from the laws and masses at each force evaluation:
+  // [a * types + b] particle-particle, [types * types + a] particle-wall.
+  std::vector<Dashpot> dashpots_;
+  void refresh_dashpots();
+  const Dashpot& pair_dashpot(std::size_t a, std::size_t b) const { return dashpots_[a * types_.size() + b]; }
+  const Dashpot& wall_dashpot(std::size_t a) const { return dashpots_[types_.size() * types_.size() + a]; }
 
   double max_skin_ = 0.0;          // the adaptive skin's upper bound, m
   std::uint64_t clock_steps_ = 0;  // steps since the clock started

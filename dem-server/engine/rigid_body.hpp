@@ -48,6 +48,19 @@ inline Vec3 drift(Vec3& x, Quat& q, Mat3& R, const Vec3& v, const Vec3& L,
   R = q.toRotationMatrix();
   return R * inv_inertia.cwiseProduct(R.transpose() * L);
 }
+/// The drift of a body with equal principal moments I (a sphere, a superball): omega = L / I
+/// in every frame and constant while L is, so the mid-step orientation gives the start's
+/// omega and the free rotation is the one step q <- exp(dt omega) q: drift() in closed form,
+/// with one rotation instead of two and no matrix products. [in] inv_inertia: 1 / I.
+inline Vec3 drift_isotropic(Vec3& x, Quat& q, Mat3& R, const Vec3& v, const Vec3& L,
+                            double inv_inertia, double dt) {
+  x += dt * v;
+  const Vec3 omega = inv_inertia * L;
+  q = (quat_exp(dt * omega) * q).normalized();
+  R = q.toRotationMatrix();
+  return omega;
+}
+
 inline Vec3 drift(Vec3& x, Quat& q, const Vec3& v, const Vec3& L, const Vec3& inv_inertia,
                   double dt) {
   Mat3 R = q.toRotationMatrix();

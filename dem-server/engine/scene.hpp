@@ -47,6 +47,9 @@ struct ParticleType {
   Vec3 half_extents = Vec3::Zero();    // m, body-frame box of the contact geometry
   double equivalent_radius = 0.0;      // r = d_p / 2, m
   bool sphere = false;
+  /// Equal principal moments (a sphere, a superball): omega = L / I in every frame, and the
+  /// drift's free rotation is one exact step (drift_isotropic).
+  bool isotropic = false;
 
   explicit ParticleType(const Shape& s) : shape(s) {}
 };

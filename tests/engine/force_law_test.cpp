@@ -107,5 +107,35 @@ TEST(ForceLaw, DampingRatioFromRestitution) {
   EXPECT_EQ(law.zeta, 0.0);
 }
 
+// Scenario: the engine takes each pairing's dashpots from a table (dashpot(law, m_eff)) instead
+// of forming them per contact. Over a sliding, rotating contact history the forces, the normal
+// force and the tangential spring must be bit for bit those of the per-contact form, and the
+// coefficients the damped oscillator's 2 zeta sqrt(m_eff k).
+TEST(ForceLaw, TabulatedDashpotsGiveTheSameForcesBitForBit) {
+  ContactLaw law;
+  law.k_n = 7000.0;
+  law.k_t = 2000.0;
+  law.restitution = 0.9;
+  law.friction = 0.3;
+  law.derive();
+  const double m_eff = 7.4e-5;
+  const Dashpot d = dashpot(law, m_eff);
+  EXPECT_NEAR(d.c_n, 2.0 * law.zeta * std::sqrt(m_eff * law.k_n), 1e-15);
+  EXPECT_NEAR(d.c_t, 2.0 * law.zeta * std::sqrt(m_eff * law.k_t), 1e-15);
+  Vec3 xi_a = Vec3::Zero(), xi_b = Vec3::Zero();
+  for (int s = 0; s < 400; ++s) {
+    const double a = 0.01 * s;
+    const Vec3 n = Vec3(std::cos(a), std::sin(a), 0.2).normalized();
+    const Vec3 v_rel(0.05 * std::sin(3.0 * a), -0.02, 0.01 * std::cos(a));
+    const double delta = 1e-6 * (1.0 + std::sin(a));
+    double fn_a = 0.0, fn_b = 0.0;
+    const Vec3 f_a = spring_dashpot(law, m_eff, n, delta, v_rel, 2e-5, xi_a, fn_a);
+    const Vec3 f_b = spring_dashpot(law, d, n, delta, v_rel, 2e-5, xi_b, fn_b);
+    ASSERT_EQ(f_a, f_b) << "step " << s;
+    ASSERT_EQ(fn_a, fn_b);
+    ASSERT_EQ(xi_a, xi_b);
+  }
+}
+
 }  // namespace
 }  // namespace bedsim::dem

@@ -91,5 +91,36 @@ TEST(RigidBody, QuatExpMatchesAngleAxisForSmallAndLargeAngles) {
   }
 }
 
+// Scenario: a torque-free sphere (I1 = I2 = I3) spinning about a tilted axis. Its angular
+// velocity omega = L / I is constant, so after N steps the orientation is the rotation by the
+// angle N dt |omega| about omega (exact, not second order); drift_isotropic must give it to
+// round-off, and agree with the general drift() step by step.
+TEST(RigidBody, IsotropicDriftIsTheExactFreeRotationAndAgreesWithTheGeneralOne) {
+  const double I = 3.1e-10;  // kg m^2, a 3.3 mm steel sphere
+  const Vec3 inv_I = Vec3::Constant(1.0 / I);
+  const Vec3 L = I * Vec3(120.0, -45.0, 300.0);  // omega in rad/s
+  const double dt = 2e-5;
+  const Quat q0(Eigen::AngleAxisd(0.7, Vec3(0.2, 1.0, -0.4).normalized()));
+  Quat q_iso = q0, q_gen = q0;
+  Mat3 R_iso = q0.toRotationMatrix(), R_gen = R_iso;
+  Vec3 x_iso = Vec3::Zero(), x_gen = Vec3::Zero();
+  const Vec3 v(0.1, 0.0, -0.2);
+  const int steps = 20000;
+  double worst = 0.0;
+  for (int s = 0; s < steps; ++s) {
+    const Vec3 w_iso = drift_isotropic(x_iso, q_iso, R_iso, v, L, 1.0 / I, dt);
+    const Vec3 w_gen = drift(x_gen, q_gen, R_gen, v, L, inv_I, dt);
+    EXPECT_LT((w_iso - w_gen).norm(), 1e-12 * w_gen.norm());
+    worst = std::max(worst, (R_iso - R_gen).norm());
+  }
+  EXPECT_LT(worst, 1e-11);
+  EXPECT_EQ(x_iso, x_gen);  // the translation is the same expression
+  const Vec3 omega = L / I;
+  const Quat exact =
+      Quat(Eigen::AngleAxisd(steps * dt * omega.norm(), omega.normalized())) * q0;
+  EXPECT_LT(q_iso.angularDistance(exact), 1e-11);
+  EXPECT_NEAR(q_iso.norm(), 1.0, 1e-15);
+}
+
 }  // namespace
 }  // namespace bedsim::dem
