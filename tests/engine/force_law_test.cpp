@@ -8,17 +8,24 @@
 namespace bedsim::dem {
 namespace {
 
-// Scenario: two point masses collide head on under the law, integrated with velocity Verlet
-// (the damping sees the half-step velocity, as in the engine). The rebound speed over the
-// approach speed tends to e as the step shrinks (zeta(e) makes e exact for the continuous
-// oscillator); the discrete error is first order in dt, largest for strong damping.
-double rebound_ratio(double e, int steps_per_contact) {
+// The fixed bed's law (MODEL.md 7.1: k_n = 7000 N/m, k_t = 2000 N/m, friction 0.3) with
+// restitution e.
+ContactLaw fixed_bed_law(double e) {
   ContactLaw law;
   law.k_n = 7000.0;
   law.k_t = 2000.0;
   law.restitution = e;
   law.friction = 0.3;
   law.derive();
+  return law;
+}
+
+// Scenario: two point masses collide head on under the law, integrated with velocity Verlet
+// (the damping sees the half-step velocity, as in the engine). The rebound speed over the
+// approach speed tends to e as the step shrinks (zeta(e) makes e exact for the continuous
+// oscillator); the discrete error is first order in dt, largest for strong damping.
+double rebound_ratio(double e, int steps_per_contact) {
+  const ContactLaw law = fixed_bed_law(e);
   const double m = 1.46e-4, m_eff = 0.5 * m;
   const double t_contact = M_PI / std::sqrt(law.k_n / m_eff);
   const double dt = t_contact / steps_per_contact;
@@ -60,12 +67,7 @@ TEST(ForceLaw, HeadOnCollisionRestitution) {
 // mu |F_n| and the spring truncated consistently: recomputing with zero tangential motion
 // gives the same capped force.
 TEST(ForceLaw, FrictionConeAndTruncation) {
-  ContactLaw law;
-  law.k_n = 7000.0;
-  law.k_t = 2000.0;
-  law.restitution = 0.9;
-  law.friction = 0.3;
-  law.derive();
+  const ContactLaw law = fixed_bed_law(0.9);
   const Vec3 n = Vec3::UnitZ();
   Vec3 xi(1e-3, 0.0, 0.0);  // large spring: 2 N against a normal force of 0.7 N
   double fn = 0.0;
@@ -112,12 +114,7 @@ TEST(ForceLaw, DampingRatioFromRestitution) {
 // force and the tangential spring must be bit for bit those of the per-contact form, and the
 // coefficients the damped oscillator's 2 zeta sqrt(m_eff k).
 TEST(ForceLaw, TabulatedDashpotsGiveTheSameForcesBitForBit) {
-  ContactLaw law;
-  law.k_n = 7000.0;
-  law.k_t = 2000.0;
-  law.restitution = 0.9;
-  law.friction = 0.3;
-  law.derive();
+  const ContactLaw law = fixed_bed_law(0.9);
   const double m_eff = 7.4e-5;
   const Dashpot d = dashpot(law, m_eff);
   EXPECT_NEAR(d.c_n, 2.0 * law.zeta * std::sqrt(m_eff * law.k_n), 1e-15);
