@@ -34,10 +34,6 @@ struct ContactLaw {
   }
 };
 
-/// Contact force on B. [in] law, m_eff (kg: m_A m_B/(m_A+m_B), or m_A for a wall), n (unit,
-/// A -> B), delta (m, > 0), v_rel (m/s), dt (s); [in,out] xi: tangential spring (m).
-/// [out] normal_force: |F_n| clamped at zero (N), for friction and conduction.
-/// Returns the total force on B (N); A receives its opposite.
 /// The dashpots of a pairing: c_n = 2 zeta sqrt(m_eff k_n), c_t = 2 zeta sqrt(m_eff k_t), N s/m.
 /// They depend on the law and the two masses only: the engine keeps them per pair of types.
 struct Dashpot {
@@ -48,7 +44,10 @@ inline Dashpot dashpot(const ContactLaw& law, double m_eff) {
   return Dashpot{damping * std::sqrt(law.k_n), damping * std::sqrt(law.k_t)};
 }
 
-/// The same with the pairing's dashpots given (dashpot(law, m_eff)): bit for bit the same force.
+/// Contact force on B. [in] law, d: the pairing's dashpots (dashpot(law, m_eff)), n (unit,
+/// A -> B), delta (m, > 0), v_rel (m/s), dt (s); [in,out] xi: tangential spring (m).
+/// [out] normal_force: |F_n| clamped at zero (N), for friction and conduction.
+/// Returns the total force on B (N); A receives its opposite.
 inline Vec3 spring_dashpot(const ContactLaw& law, const Dashpot& d, const Vec3& n, double delta,
                            const Vec3& v_rel, double dt, Vec3& xi, double& normal_force) {
   const double c_n = d.c_n, c_t = d.c_t;
@@ -77,6 +76,7 @@ inline Vec3 spring_dashpot(const ContactLaw& law, const Dashpot& d, const Vec3& 
   return f_n * n + f_t;
 }
 
+/// The same with m_eff (kg: m_A m_B/(m_A+m_B), or m_A for a wall): bit for bit the same force.
 inline Vec3 spring_dashpot(const ContactLaw& law, double m_eff, const Vec3& n, double delta,
                            const Vec3& v_rel, double dt, Vec3& xi, double& normal_force) {
   return spring_dashpot(law, dashpot(law, m_eff), n, delta, v_rel, dt, xi, normal_force);
