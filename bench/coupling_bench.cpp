@@ -137,6 +137,7 @@ int main(int argc, char** argv) {
   for (int r = 0; r < repeats; ++r) {
     Engine e = make_engine(c);
     e.load_state(settled);
+    e.sort_spatially();  // where a run's sorts would have put them
     e.fluid().drag = c.coupling.drag;
     e.fluid().buoyancy = c.coupling.buoyancy;
     e.fluid().drag_area = c.coupling.drag_area;
@@ -165,6 +166,7 @@ int main(int argc, char** argv) {
       for (int k = 0; k < substeps; ++k) e.step();
       const auto t3 = Clock::now();
       coupler.deposit_exchange(e, fields);
+      e.sort_if_due(static_cast<std::uint64_t>(substeps));  // where bedsim-dem sorts
       coupler.map(e);
       coupler.deposit_voidage(e, fields);
       const auto t4 = Clock::now();

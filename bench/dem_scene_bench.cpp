@@ -2,6 +2,7 @@
 //
 //   dem_scene_bench --scene fixed-bed|fluidized-bed | --case FILE [--lammps-dump FILE]
 //                   [--threads N] [--steps S] [--repeats R] [--cache DIR] [--count N] [--heat]
+//                   [--no-sort]
 //
 // The bed is built from the case file (cases/<scene>/<scene>.toml, or --case: particles,
 // walls, contact law, time step), poured and settled once, and cached as a checkpoint in
@@ -9,7 +10,9 @@
 // the positions and velocities of a LAMMPS/LIGGGHTS custom dump (bench/peer-spheres). Then R
 // repeats of S steps are timed from the settled state; the report gives the median
 // particle-steps per second, contact evaluations per second, the share of time per phase and
-// the memory per particle.
+// the memory per particle. As in a run, the particles are sorted in space (Engine::
+// sort_spatially) when the timing starts and every dem.sort_interval steps; --no-sort times
+// them in the order saved, never sorted.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <omp.h>
@@ -73,6 +76,8 @@ int main(int argc, char** argv) {
                  "Cache the bed at this simulated time if it has not settled by then, s (default: "
                  "twice the case's settle.max_time)");
   bool with_heat = false;
+  bool no_sort = false;
+  app.add_flag("--no-sort", no_sort, "Keep the saved particle order (no spatial sorts)");
   app.add_flag("--heat", with_heat, "Also time the steps with heat transfer on; report the overhead");
   CLI11_PARSE(app, argc, argv);
 
@@ -157,12 +162,18 @@ int main(int argc, char** argv) {
   auto time_once = [&](const DemCase& scene_case, Timing& t) {
     Engine e = make_engine(scene_case);
     e.load_state(settled);
+    if (no_sort) {
+      e.settings().sort_interval = 0;
+    } else {
+      e.sort_spatially();  // where a run's sorts would have put them
+    }
     e.step();  // warm caches and the list
     const EngineCounters before = e.counters();
     std::uint64_t contacts = 0, narrow = 0, box = 0;
     const auto t0 = std::chrono::steady_clock::now();
     for (int s = 0; s < steps; ++s) {
       e.step();
+      e.sort_if_due(1);
       contacts += e.counters().contacts + e.counters().wall_contacts;
       narrow += e.counters().narrow_calls;
       box += e.counters().box_tests;

@@ -17,6 +17,31 @@ std::uint32_t cell_coordinate(double x, double lo, double inv_h, std::uint32_t n
 
 }  // namespace
 
+NeighborList::Grid NeighborList::grid(const std::vector<double>& radius, double skin, const Vec3& lo,
+                                      const Vec3& hi) {
+  double r_max = 0.0;
+  for (double r : radius) r_max = std::max(r_max, r);
+  const double h = std::max(2.0 * r_max + skin, 1e-12);
+  const double inv_h = 1.0 / h;
+  Grid g;
+  g.lo = lo;
+  for (int d = 0; d < 3; ++d) {
+    const double extent = std::max(hi[d] - lo[d], h);
+    // Cap the grid so a huge, sparse domain does not allocate an enormous cell array.
+    const double cells = std::min(std::floor(extent * inv_h), 1024.0);
+    g.dims[d] = static_cast<std::uint32_t>(std::max(cells, 1.0));
+    g.inv_h[d] = 1.0 / std::max((hi[d] - lo[d]) / g.dims[d], h);
+  }
+  return g;
+}
+
+std::uint32_t NeighborList::Grid::cell(const Vec3& x) const {
+  const std::uint32_t cx = cell_coordinate(x.x(), lo.x(), inv_h[0], dims[0]);
+  const std::uint32_t cy = cell_coordinate(x.y(), lo.y(), inv_h[1], dims[1]);
+  const std::uint32_t cz = cell_coordinate(x.z(), lo.z(), inv_h[2], dims[2]);
+  return cx + dims[0] * (cy + dims[1] * cz);
+}
+
 void NeighborList::build(const std::vector<Vec3>& x, const std::vector<double>& radius,
                          double skin, const Vec3& lo, const Vec3& hi) {
   const std::size_t n = x.size();
@@ -24,30 +49,15 @@ void NeighborList::build(const std::vector<Vec3>& x, const std::vector<double>& 
   skin_ = skin;
   x_ref_ = x;
   ++builds_;
-  double r_max = 0.0;
-  for (double r : radius) r_max = std::max(r_max, r);
-  const double h = std::max(2.0 * r_max + skin, 1e-12);
-  const double inv_h = 1.0 / h;
-  std::uint32_t dims[3];
-  for (int d = 0; d < 3; ++d) {
-    const double extent = std::max(hi[d] - lo[d], h);
-    // Cap the grid so a huge, sparse domain does not allocate an enormous cell array.
-    const double cells = std::min(std::floor(extent * inv_h), 1024.0);
-    dims[d] = static_cast<std::uint32_t>(std::max(cells, 1.0));
-  }
-  const double hx[3] = {std::max((hi[0] - lo[0]) / dims[0], h),
-                        std::max((hi[1] - lo[1]) / dims[1], h),
-                        std::max((hi[2] - lo[2]) / dims[2], h)};
+  const Grid g = grid(radius, skin, lo, hi);
+  const std::uint32_t* dims = g.dims;
   const std::size_t n_cells = static_cast<std::size_t>(dims[0]) * dims[1] * dims[2];
 
   // Counting sort of particles into cells (ascending particle index within each cell).
   particle_cell_.resize(n);
   cell_start_.assign(n_cells + 1, 0);
   for (std::size_t i = 0; i < n; ++i) {
-    const std::uint32_t cx = cell_coordinate(x[i].x(), lo.x(), 1.0 / hx[0], dims[0]);
-    const std::uint32_t cy = cell_coordinate(x[i].y(), lo.y(), 1.0 / hx[1], dims[1]);
-    const std::uint32_t cz = cell_coordinate(x[i].z(), lo.z(), 1.0 / hx[2], dims[2]);
-    const std::uint32_t c = cx + dims[0] * (cy + dims[1] * cz);
+    const std::uint32_t c = g.cell(x[i]);
     particle_cell_[i] = c;
     ++cell_start_[c + 1];
   }
@@ -125,6 +135,63 @@ void NeighborList::finish() {
   for (std::size_t p = 0; p < pairs; ++p) {
     rev_pair_[fill[second_[p]]++] = static_cast<std::uint32_t>(p);
   }
+}
+
+std::vector<std::uint32_t> NeighborList::spatial_order(const std::vector<Vec3>& x,
+                                                       const std::vector<double>& radius,
+                                                       double skin, const Vec3& lo,
+                                                       const Vec3& hi) {
+  const std::size_t n = x.size();
+  if (radius.size() != n) throw std::invalid_argument("NeighborList: radius/x size mismatch");
+  const Grid g = grid(radius, skin, lo, hi);
+  const std::size_t n_cells = static_cast<std::size_t>(g.dims[0]) * g.dims[1] * g.dims[2];
+  // A counting sort by cell, ascending index within a cell: z slabs, then y rows, then x.
+  std::vector<std::uint32_t> cell(n), start(n_cells + 1, 0), order(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    cell[i] = g.cell(x[i]);
+    ++start[cell[i] + 1];
+  }
+  for (std::size_t c = 0; c < n_cells; ++c) start[c + 1] += start[c];
+  for (std::size_t i = 0; i < n; ++i) order[start[cell[i]]++] = static_cast<std::uint32_t>(i);
+  return order;
+}
+
+void NeighborList::permute(const std::vector<std::uint32_t>& order,
+                           std::vector<std::uint32_t>& from, std::vector<std::uint8_t>& swapped) {
+  const std::size_t n = particle_count();
+  if (order.size() != n) throw std::invalid_argument("NeighborList::permute: order of the wrong size");
+  std::vector<std::uint32_t> rank(n);
+  for (std::size_t k = 0; k < n; ++k) rank[order[k]] = static_cast<std::uint32_t>(k);
+  const std::size_t pairs = second_.size();
+  // Each pair goes under the lower of its two new indices; a pair whose order turns is swapped.
+  std::vector<std::uint32_t> offset(n + 1, 0);
+  for (std::size_t p = 0; p < pairs; ++p) {
+    ++offset[std::min(rank[first_[p]], rank[second_[p]]) + 1];
+  }
+  for (std::size_t i = 0; i < n; ++i) offset[i + 1] += offset[i];
+  std::vector<std::uint32_t> fill(offset.begin(), offset.end() - 1);
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> entry(pairs);  // (partner, old pair)
+  for (std::size_t p = 0; p < pairs; ++p) {
+    const std::uint32_t a = rank[first_[p]], b = rank[second_[p]];
+    entry[fill[std::min(a, b)]++] = {std::max(a, b), static_cast<std::uint32_t>(p)};
+  }
+  from.resize(pairs);
+  swapped.resize(pairs);
+  std::vector<std::uint32_t> second(pairs);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::sort(entry.begin() + offset[i], entry.begin() + offset[i + 1]);
+    for (std::uint32_t q = offset[i]; q < offset[i + 1]; ++q) {
+      second[q] = entry[q].first;
+      from[q] = entry[q].second;
+      swapped[q] = rank[first_[entry[q].second]] != i ? 1 : 0;
+    }
+  }
+  std::vector<Vec3> x_ref(n);
+  for (std::size_t k = 0; k < n; ++k) x_ref[k] = x_ref_[order[k]];
+  offset_ = std::move(offset);
+  second_ = std::move(second);
+  x_ref_ = std::move(x_ref);
+  finish();
 }
 
 bool NeighborList::needs_rebuild(const std::vector<Vec3>& x) const {

@@ -54,6 +54,18 @@ class NeighborList {
   static void transfer(const NeighborList& old_list, const std::vector<T>& old_data,
                        const NeighborList& new_list, std::vector<T>& new_data, const T& fresh);
 
+  /// The particles in the order of the list's grid cells (z slabs, then y rows, then x;
+  /// ascending index within a cell): order[k] is the index of the particle to put at k.
+  /// Neighbours in space become neighbours in memory. Deterministic (positions only).
+  static std::vector<std::uint32_t> spatial_order(const std::vector<Vec3>& x,
+                                                  const std::vector<double>& radius, double skin,
+                                                  const Vec3& lo, const Vec3& hi);
+  /// Renumbers the particles of a built list: particle order[k] becomes k. The pairs stay the
+  /// same (each under its lower new index, partners ascending); [out] from[p]: the old index
+  /// of new pair p, swapped[p]: 1 where its first and second members traded places.
+  void permute(const std::vector<std::uint32_t>& order, std::vector<std::uint32_t>& from,
+               std::vector<std::uint8_t>& swapped);
+
   /// Serialization for checkpoints (the list is part of the state that resume restores).
   const std::vector<Vec3>& reference_positions() const { return x_ref_; }
   void restore(std::vector<std::uint32_t> offset, std::vector<std::uint32_t> second,
@@ -61,6 +73,14 @@ class NeighborList {
   const std::vector<std::uint32_t>& offsets() const { return offset_; }
 
  private:
+  /// The uniform grid of a build: cells of at least the largest bounding diameter plus the skin.
+  struct Grid {
+    Vec3 lo = Vec3::Zero();
+    std::uint32_t dims[3] = {1, 1, 1};
+    double inv_h[3] = {1.0, 1.0, 1.0};
+    std::uint32_t cell(const Vec3& x) const;  // x fastest, then y, then z
+  };
+  static Grid grid(const std::vector<double>& radius, double skin, const Vec3& lo, const Vec3& hi);
   void finish();  // first_ and the reverse index from offset_ / second_
 
   std::vector<std::uint32_t> offset_;      // N + 1

@@ -395,12 +395,25 @@ void Engine::pair_pass() {
   if (clumps_ && sub_scratch_.size() < threads) sub_scratch_.resize(threads);
   if (clumps_ && sub_springs_.size() != list_.pair_count()) sub_springs_.resize(list_.pair_count());
 
+  // Each thread takes one contiguous share of the particles, the same from step to step: in a
+  // bed sorted in space (sort_spatially) that is one region, whose particles and pairs stay in
+  // that thread's core's caches (dynamic chunks would move them between the cores each step).
+  const std::size_t team = n >= kParallelParticles ? threads : 1;
+  if (split_.size() != team + 1 || split_.back() != n) {
+    split_.resize(team + 1);
+    for (std::size_t t = 0; t <= team; ++t) split_[t] = n * t / team;
+  }
+  split_busy_.assign(team, 0.0);
 #pragma omp parallel reduction(+ : box_tests, narrow_calls, contacts) if (n >= kParallelParticles)
   {
     // Counted on the thread's stack and added once: the per-thread totals lie side by side.
     NarrowPhaseStats stats;
-#pragma omp for schedule(dynamic, 32) nowait
-    for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t t = static_cast<std::size_t>(omp_get_thread_num());
+    const std::size_t T = static_cast<std::size_t>(omp_get_num_threads());
+    const bool planned = T == team;
+    const std::size_t lo = planned ? split_[t] : n * t / T, hi = planned ? split_[t + 1] : n * (t + 1) / T;
+    const double start = omp_get_wtime();
+    for (std::size_t i = lo; i < hi; ++i) {
       const ParticleType& ti = types_[p_.type[i]];
       const Pose pose_i{p_.x[i], p_.R[i]};
       for (std::uint32_t p = list_.begin(i); p < list_.end(i); ++p) {
@@ -521,14 +534,136 @@ void Engine::pair_pass() {
         pair_touching_[p] = 1;
       }
     }
-    thread_stats_[static_cast<std::size_t>(omp_get_thread_num())].add(stats);
+    if (planned) split_busy_[t] = omp_get_wtime() - start;
+    thread_stats_[t].add(stats);
   }
+  if (team > 1) balance_split(n);
   counters_.pairs = list_.pair_count();
   counters_.box_tests = box_tests;
   counters_.narrow_calls = narrow_calls;
   counters_.contacts = contacts;
   counters_.narrow = NarrowPhaseStats{};
   for (const NarrowPhaseStats& s : thread_stats_) counters_.narrow.add(s);
+}
+
+void Engine::balance_split(std::size_t n) {
+  // The cost per particle taken as uniform within each thread's share (its busy time over its
+  // count): the new boundaries cut the total into equal parts, moved half way there (the
+  // times are noisy). Only the assignment of work changes, never a result.
+  const std::size_t T = split_busy_.size();
+  double total = 0.0;
+  for (double b : split_busy_) total += b;
+  if (!(total > 0.0)) return;
+  std::vector<std::size_t> next(split_);
+  std::size_t k = 0;        // the share the cut falls in
+  double below = 0.0;       // the cost of the shares before it
+  for (std::size_t c = 1; c < T; ++c) {
+    const double target = total * static_cast<double>(c) / static_cast<double>(T);
+    while (k + 1 < T && below + split_busy_[k] < target) below += split_busy_[k++];
+    const double width = static_cast<double>(split_[k + 1] - split_[k]);
+    const double share = split_busy_[k] > 0.0 ? std::min(1.0, (target - below) / split_busy_[k]) : 0.5;
+    const double cut = static_cast<double>(split_[k]) + share * width;
+    next[c] = static_cast<std::size_t>(0.5 * (static_cast<double>(split_[c]) + cut) + 0.5);
+  }
+  for (std::size_t c = 1; c < T; ++c) next[c] = std::clamp(next[c], next[c - 1], n);
+  split_ = next;
+}
+
+namespace {
+// The warm start of a pair seen from the other side: first and second member traded places
+// (Engine::sort_spatially). The midway conditions grad G_A + mu^2 grad G_B = 0, G_A = G_B hold
+// for (B, A) with 1 / mu; the point's two body-frame copies trade places, it follows the new
+// second as it followed the first; the common normal (A's frame, from A to B) turns.
+void swap_sides(WarmStart& w, const Mat3& R_first, const Mat3& R_second) {
+  std::swap(w.x_body_a, w.x_body_b);
+  w.follow_b = 1.0 - w.follow_b;
+  if (w.mu != 0.0) {
+    w.mu = 1.0 / w.mu;
+  } else {
+    w.valid = false;
+  }
+  w.n_body_a = -(R_first.transpose() * (R_second * w.n_body_a));
+}
+}  // namespace
+
+bool Engine::sort_if_due(std::uint64_t steps) {
+  const std::uint64_t every = settings_.sort_interval;
+  if (every == 0 || steps == 0 || size() < settings_.sort_min_particles) return false;
+  const std::uint64_t before = steps_ >= steps ? steps_ - steps : 0;
+  if (steps_ / every == before / every) return false;
+  return sort_spatially();
+}
+
+bool Engine::sort_spatially() {
+  const std::size_t n = size();
+  if (frozen_ || clumps_ || n < 2) return false;
+  const double skin = list_.built_for(n) ? list_.skin() : settings_.skin;
+  const std::vector<std::uint32_t> order =
+      NeighborList::spatial_order(p_.x, radius_, skin, settings_.domain_lo, settings_.domain_hi);
+  bool same = true;
+  for (std::size_t k = 0; k < n && same; ++k) same = order[k] == k;
+  if (same) return false;
+  // Every array of n rows of `width` entries (those not in use are empty and stay so).
+  const auto permute = [&](auto& a, std::size_t width) {
+    if (a.size() != n * width || width == 0) return;
+    const auto old = a;
+    for (std::size_t k = 0; k < n; ++k) {
+      for (std::size_t w = 0; w < width; ++w) a[k * width + w] = old[order[k] * width + w];
+    }
+  };
+  p_.visit([&](auto& a) { permute(a, 1); });
+  permute(radius_, 1);
+  permute(sweep_, 1);
+  permute(wall_state_, walls_.size());
+  permute(fluid_.velocity, 1);
+  permute(fluid_.temperature, 1);
+  permute(fluid_.density, 1);
+  permute(fluid_.viscosity, 1);
+  permute(fluid_.conductivity, 1);
+  permute(fluid_.heat_capacity, 1);
+  permute(fluid_.voidage, 1);
+  permute(exchange_.beta, 1);
+  permute(exchange_.beta_v, 1);
+  permute(exchange_.buoyancy, 1);
+  permute(exchange_.hA, 1);
+  permute(exchange_.hA_Tp, 1);
+  if (list_.built_for(n)) {
+    const std::size_t old_pairs = list_.pair_count();
+    std::vector<std::uint32_t> from;
+    std::vector<std::uint8_t> swapped;
+    list_.permute(order, from, swapped);
+    const bool results = pair_result_.size() == old_pairs && pair_touching_.size() == old_pairs;
+    std::vector<PairState> state(old_pairs);
+    std::vector<PairResult> result(results ? old_pairs : 0);
+    std::vector<std::uint8_t> touching(results ? old_pairs : 0);
+    const auto& first = list_.first();
+    const auto& second = list_.second();
+    for (std::size_t q = 0; q < old_pairs; ++q) {
+      if (pair_state_.size() == old_pairs) state[q] = pair_state_[from[q]];
+      if (results) {
+        result[q] = pair_result_[from[q]];
+        touching[q] = pair_touching_[from[q]];
+      }
+      if (!swapped[q]) continue;
+      // The spring and the force are the second member's: seen from the other side, opposite.
+      PairState& ps = state[q];
+      ps.xi = -ps.xi;
+      ps.box_axis = 0;  // (a hint: the axis tested first)
+      swap_sides(ps.warm, p_.R[first[q]], p_.R[second[q]]);
+      if (results) {
+        result[q].force = -result[q].force;
+        result[q].heat = -result[q].heat;
+        result[q].couple = -result[q].couple;
+      }
+    }
+    pair_state_.swap(state);
+    if (results) {
+      pair_result_.swap(result);
+      pair_touching_.swap(touching);
+    }
+  }
+  split_.clear();  // the costs moved with the particles
+  return true;
 }
 
 void Engine::particle_pass() {

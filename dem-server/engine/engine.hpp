@@ -179,6 +179,21 @@ class Engine {
   const std::vector<Wall>& walls() const { return walls_; }
   std::vector<Wall>& walls() { return walls_; }
 
+  /// Puts the particles in the order of the neighbour grid's cells (z slabs, then y rows,
+  /// then x; NeighborList::spatial_order), so that neighbours in space are neighbours in
+  /// memory and each thread's contiguous share of the particles is one region of the bed: its
+  /// data then stays in its own core's caches (docs/performance.md, "Particles sorted in
+  /// space"). Everything per particle and per pair moves with them; a pair whose members trade
+  /// places keeps its contact (spring, warm start) seen from the other side. Not while frozen
+  /// and not with multi-sphere clumps (returns false); true if the order changed. Between
+  /// steps only, and with the coupling's per-particle weights remapped (DemServer sorts before
+  /// it maps).
+  bool sort_spatially();
+  /// sort_spatially() when a multiple of settings().sort_interval steps was passed in the
+  /// last `steps` steps and the bed has at least settings().sort_min_particles particles. A
+  /// function of the step count only: the same run sorts at the same steps, resumed or not.
+  bool sort_if_due(std::uint64_t steps);
+
   /// Read access to the particle arrays (index order may change at spatial sorts; ids not).
   const ParticleArrays& particles() const { return p_; }
   /// Temperatures may be set between steps (initial conditions, tests).
@@ -361,6 +376,13 @@ class Engine {
   void refresh_dashpots();
   const Dashpot& pair_dashpot(std::size_t a, std::size_t b) const { return dashpots_[a * types_.size() + b]; }
   const Dashpot& wall_dashpot(std::size_t a) const { return dashpots_[types_.size() * types_.size() + a]; }
+
+  // The pair pass's share of the particles per thread, [split_[t], split_[t + 1]), moved
+  // after each pass so that the threads' measured times balance (which thread computes a
+  // pair does not change its result), and each thread's busy time of the last pass, s.
+  std::vector<std::size_t> split_;
+  std::vector<double> split_busy_;
+  void balance_split(std::size_t n);
 
   double max_skin_ = 0.0;          // the adaptive skin's upper bound, m
   std::uint64_t clock_steps_ = 0;  // steps since the clock started

@@ -109,6 +109,11 @@ struct DemSettings {
   NarrowPhaseOptions narrow_phase;
   HeatSettings heat;
   DragScheme drag_scheme = DragScheme::Explicit;
+  /// DEM steps between spatial sorts of the particles (Engine::sort_if_due; 0: never), for
+  /// beds of at least sort_min_particles particles (below, one thread runs the loops, and the
+  /// order hardly matters).
+  std::uint64_t sort_interval = 1000;
+  std::uint64_t sort_min_particles = 512;
 };
 
 }  // namespace bedsim::dem

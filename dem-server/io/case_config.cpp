@@ -66,6 +66,10 @@ const std::vector<KeySpec>& dem_keys() {
       {"dem.dt", "number", "s", "required", "DEM time step"},
       {"dem.gravity", "vector3", "m/s^2", "[0, 0, -9.81]", "Gravity"},
       {"dem.skin", "number", "m", "a tenth of the smallest semi-axis", "Verlet skin of the neighbour list"},
+      {"dem.sort_interval", "integer", "steps", "1000",
+       "DEM steps between spatial sorts of the particles (memory order follows the bed; 0: never; "
+       "docs/dem.md)"},
+      {"dem.sort_min_particles", "integer", "-", "512", "Beds with fewer particles are never sorted"},
       {"dem.contact_tolerance", "number", "-", "1e-6",
        "Contact solver: the midway Newton accepts a point when the normals' mismatch and the "
        "potentials' difference / L are below this (docs/contact.md, Tolerances)"},
@@ -234,6 +238,12 @@ DemCase read_dem_case(const toml::table& root, const std::string& file,
   s.dt = dem.positive("dt", dem.number("dt"));
   s.gravity = vec(dem.vector3("gravity", {0.0, 0.0, -9.81}));
   s.skin = dem.non_negative("skin", dem.number("skin", 0.0));
+  const std::int64_t sort_interval = dem.integer("sort_interval", 1000);
+  if (sort_interval < 0) dem.fail("sort_interval", "expected 0 (never) or a positive number of steps");
+  s.sort_interval = static_cast<std::uint64_t>(sort_interval);
+  const std::int64_t sort_min = dem.integer("sort_min_particles", 512);
+  if (sort_min < 0) dem.fail("sort_min_particles", "expected a particle count, 0 or more");
+  s.sort_min_particles = static_cast<std::uint64_t>(sort_min);
   s.narrow_phase.tolerance = dem.in_range(
       "contact_tolerance", dem.number("contact_tolerance", s.narrow_phase.tolerance), 1e-14, 1e-2);
   s.narrow_phase.overlap_tolerance = dem.in_range(

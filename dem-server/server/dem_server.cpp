@@ -360,6 +360,7 @@ void DemServer::settle() {
   auto last_report = Clock::now();
   while (true) {
     engine_->step();
+    engine_->sort_if_due(1);
     const double v = engine_->max_speed();
     watch_speed(v);
     calm = v < s.max_speed ? calm + dt : 0.0;
@@ -453,9 +454,12 @@ void DemServer::advance(const pb::FluidToParticle& gas) {
   watch_numerics();
   if (!e.frozen()) watch_overlap();
   ++step_;
+  if (coupler_) coupler_->deposit_exchange(e, fields_);  // (resets the voidage too)
+  // Between the deposit of the last step's exchange and the new mapping: no per-particle
+  // weights are held across a sort.
+  if (!e.frozen()) e.sort_if_due(static_cast<std::uint64_t>(substeps_));
   if (coupler_) {
-    coupler_->deposit_exchange(e, fields_);  // (resets the voidage too)
-    if (!e.frozen()) coupler_->map(e);       // a frozen bed keeps its mapping
+    if (!e.frozen()) coupler_->map(e);  // a frozen bed keeps its mapping
     coupler_->deposit_voidage(e, fields_);
     watch_voidage();
   }

@@ -34,9 +34,12 @@ std::vector<std::string> fixed_bed(const fs::path& out, const std::string& fluid
           "run.output_interval=0.01", "--set", "run.snapshot_interval=0.025"};
 }
 
-// The fluidized bed with 300 pellets poured from at most 50 mm (instead of 18,000 from 0.6 m).
+// The fluidized bed with 300 pellets poured from at most 50 mm (instead of 18,000 from 0.6 m),
+// sorted in space every 100 steps as the full bed is every 1000 (dem.sort_min_particles):
+// the sweep's resumed points then check that sorts resume bit for bit.
 std::vector<std::string> fluidized_bed_sets(double end_time) {
   return {"--set", "particles.pellets.count=300", "--set", "particles.pellets.insertion.z_max=0.05",
+          "--set", "dem.sort_interval=100", "--set", "dem.sort_min_particles=0",
           "--set", "run.end_time=" + std::to_string(end_time), "--set", "run.output_interval=0.01",
           "--set", "run.snapshot_interval=0.025"};
 }
