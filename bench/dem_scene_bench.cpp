@@ -2,7 +2,7 @@
 //
 //   dem_scene_bench --scene fixed-bed|fluidized-bed | --case FILE [--lammps-dump FILE]
 //                   [--threads N] [--steps S] [--repeats R] [--cache DIR] [--count N] [--heat]
-//                   [--no-sort]
+//                   [--no-sort] [--tile K]
 //
 // The bed is built from the case file (cases/<scene>/<scene>.toml, or --case: particles,
 // walls, contact law, time step), poured and settled once, and cached as a checkpoint in
@@ -12,7 +12,10 @@
 // particle-steps per second, contact evaluations per second, the share of time per phase and
 // the memory per particle. As in a run, the particles are sorted in space (Engine::
 // sort_spatially) when the timing starts and every dem.sort_interval steps; --no-sort times
-// them in the order saved, never sorted.
+// them in the order saved, never sorted. --tile K lays K x K copies of the settled bed side by
+// side in x and y (a box K times as wide and deep, its outer walls moved out; the copies meet
+// where the inner walls stood): the same bed at K^2 times the particles, for the cost per
+// particle-step against the bed's size (the contact history starts afresh, as from a dump).
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <omp.h>
@@ -76,6 +79,9 @@ int main(int argc, char** argv) {
                  "Cache the bed at this simulated time if it has not settled by then, s (default: "
                  "twice the case's settle.max_time)");
   bool with_heat = false;
+  int tile = 1;
+  app.add_option("--tile", tile, "Time K x K copies of the settled bed side by side (a box of planes)")
+      ->check(CLI::Range(1, 16));
   bool no_sort = false;
   app.add_flag("--no-sort", no_sort, "Keep the saved particle order (no spatial sorts)");
   app.add_flag("--heat", with_heat, "Also time the steps with heat transfer on; report the overhead");
@@ -152,6 +158,36 @@ int main(int argc, char** argv) {
                              n, e.time(), e.max_speed(), file);
   }
   if (dump_file.empty()) settled = read_checkpoint(file, tag, extras);
+  if (tile > 1) {
+    // K x K copies: the domain and the walls facing -x and -y moved out by (K - 1) widths.
+    const Vec3 lo = c.settings.domain_lo, hi = c.settings.domain_hi;
+    const double wx = hi.x() - lo.x(), wy = hi.y() - lo.y();
+    for (DemCase* d : {&c, &heated}) {
+      d->settings.domain_hi.x() = lo.x() + tile * wx;
+      d->settings.domain_hi.y() = lo.y() + tile * wy;
+      for (Wall& w : d->walls) {
+        if (w.kind != Wall::Kind::Plane) {
+          std::cerr << "--tile: the wall '" << w.name << "' is not a plane; tiling needs a box\n";
+          return 2;
+        }
+        if (w.direction.x() < -0.5) w.point.x() += (tile - 1) * wx;
+        if (w.direction.y() < -0.5) w.point.y() += (tile - 1) * wy;
+      }
+    }
+    Engine e = make_engine(c);
+    const ParticleArrays& p = settled.particles;
+    for (int ty = 0; ty < tile; ++ty) {
+      for (int tx = 0; tx < tile; ++tx) {
+        const Vec3 shift(tx * wx, ty * wy, 0.0);
+        for (std::size_t i = 0; i < p.size(); ++i) {
+          e.add_particle(p.type[i], p.x[i] + shift, p.q[i], p.v[i], p.omega[i], p.temperature[i]);
+        }
+      }
+    }
+    e.save_state(settled);
+    std::cerr << fmt::format("{} x {} copies of the bed: {} particles in a {:.3f} x {:.3f} m box\n",
+                             tile, tile, e.size(), tile * wx, tile * wy);
+  }
   omp_set_num_threads(threads);
   struct Timing {
     std::vector<double> rates, contact_rates, narrow_rates;

@@ -47,9 +47,12 @@ inline Dashpot dashpot(const ContactLaw& law, double m_eff) {
 /// Contact force on B. [in] law, d: the pairing's dashpots (dashpot(law, m_eff)), n (unit,
 /// A -> B), delta (m, > 0), v_rel (m/s), dt (s); [in,out] xi: tangential spring (m).
 /// [out] normal_force: |F_n| clamped at zero (N), for friction and conduction.
-/// Returns the total force on B (N); A receives its opposite.
-inline Vec3 spring_dashpot(const ContactLaw& law, const Dashpot& d, const Vec3& n, double delta,
-                           const Vec3& v_rel, double dt, Vec3& xi, double& normal_force) {
+/// Returns the total force on B (N); A receives its opposite. Always inlined: out of line,
+/// GCC passed its arguments through memory (spheres 1.05x, docs/performance.md).
+__attribute__((always_inline)) inline Vec3 spring_dashpot(const ContactLaw& law, const Dashpot& d,
+                                                          const Vec3& n, double delta,
+                                                          const Vec3& v_rel, double dt, Vec3& xi,
+                                                          double& normal_force) {
   const double c_n = d.c_n, c_t = d.c_t;
   const double v_n = v_rel.dot(n);
   const double f_n = law.k_n * delta - c_n * v_n;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "contact/obb.hpp"
@@ -241,6 +242,7 @@ std::size_t Engine::add_particle(std::uint16_t type, const Vec3& x, const Quat& 
   p_.buoyancy[i].setZero();
   radius_.push_back(t.bounding_radius);
   sweep_.push_back(0.0);
+  wall_clear_.push_back(0.0);
   fluid_.resize(i + 1);
   exchange_.reset(i + 1);
   wall_state_.resize((i + 1) * walls_.size());
@@ -614,6 +616,7 @@ bool Engine::sort_spatially() {
   p_.visit([&](auto& a) { permute(a, 1); });
   permute(radius_, 1);
   permute(sweep_, 1);
+  permute(wall_clear_, 1);
   permute(wall_state_, walls_.size());
   permute(fluid_.velocity, 1);
   permute(fluid_.temperature, 1);
@@ -696,9 +699,20 @@ void Engine::particle_pass() {
       if (clumps_) T += pr.couple;
       q_pp -= pr.heat;
     }
-    for (std::size_t w = 0; w < n_walls; ++w) {
-      wall_contact(i, w, F, T, q_wall);
-      wall_contacts += wall_state_[i * n_walls + w].touching;
+    // Walls: skipped while the particle's wall clearance (the least gap to any wall when it
+    // was measured, less its sweeps since) is positive, as the pairs' (nothing touches: no
+    // force, no heat, no state to change).
+    double& clear = wall_clear_[i];
+    if (clear > 0.0) clear -= sweep_[i];
+    if (n_walls > 0 && !(clear > 0.0)) {
+      double least = std::numeric_limits<double>::infinity();
+      for (std::size_t w = 0; w < n_walls; ++w) {
+        double gap = 0.0;
+        wall_contact(i, w, F, T, q_wall, gap);
+        wall_contacts += wall_state_[i * n_walls + w].touching;
+        least = std::min(least, gap);
+      }
+      clear = least > 0.0 ? kGapShare * least : 0.0;
     }
     p_.F[i] = F;
     p_.T[i] = T;
@@ -733,11 +747,23 @@ bool sphere_wall_contact(const Wall& wall, const Vec3& centre, double r, Contact
 }
 }  // namespace
 
-void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double& q_wall) {
+void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double& q_wall,
+                          double& gap) {
   const Wall& wall = walls_[w];
   WallState& ws = wall_state_[i * walls_.size() + w];
   const ParticleType& t = types_[p_.type[i]];
   const Vec3& x = p_.x[i];
+  // The bounding sphere's distance to the wall: a lower bound on the particle's.
+  const Vec3 rel = x - wall.point;
+  double r_axis = 0.0;
+  Vec3 radial = Vec3::Zero();
+  if (wall.kind == Wall::Kind::Plane) {
+    gap = rel.dot(wall.direction) - t.bounding_radius;
+  } else {
+    radial = rel - rel.dot(wall.direction) * wall.direction;
+    r_axis = radial.norm();
+    gap = wall.radius - r_axis - t.bounding_radius;
+  }
   // Conduction through the wall contact: the particle's equal-volume sphere on the wall under
   // the contact's normal force (summed over a clump's spheres).
   const auto conduct = [&](double f_n, double overlap) {
@@ -760,8 +786,7 @@ void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double
   ContactPoint cp;
   bool touching = false;
   if (wall.kind == Wall::Kind::Plane) {
-    const double dist = (x - wall.point).dot(wall.direction);
-    if (dist < t.bounding_radius) {
+    if (gap < 0.0) {
       if (t.sphere) {
         touching = sphere_wall_contact(wall, x, t.shape.params().a, cp);
       } else {
@@ -770,9 +795,6 @@ void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double
       }
     }
   } else {
-    const Vec3 rel = x - wall.point;
-    const Vec3 radial = rel - rel.dot(wall.direction) * wall.direction;
-    const double r_axis = radial.norm();
     if (r_axis + t.bounding_radius > wall.radius) {
       if (t.sphere) {
         touching = sphere_wall_contact(wall, x, t.shape.params().a, cp);
@@ -1187,6 +1209,7 @@ void Engine::adopt_particles(const State& s) {
   radius_.resize(n);
   for (std::size_t i = 0; i < n; ++i) radius_[i] = types_[p_.type[i]].bounding_radius;
   sweep_.assign(n, 0.0);
+  wall_clear_.assign(n, 0.0);
 }
 
 void Engine::start_from(const State& s, double time) {

@@ -16,6 +16,7 @@
 // network (conductances of the freeze) with the gas, over steps set by the thermal time scale.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <string>
@@ -177,7 +178,12 @@ class Engine {
   const std::vector<Material>& materials() const { return materials_; }
   const std::vector<ParticleType>& types() const { return types_; }
   const std::vector<Wall>& walls() const { return walls_; }
-  std::vector<Wall>& walls() { return walls_; }
+  /// (Changing a wall's place between steps is allowed through this: the particles' wall
+  /// clearances are reset, so change the walls before the next step, not by a kept reference.)
+  std::vector<Wall>& walls() {
+    std::fill(wall_clear_.begin(), wall_clear_.end(), 0.0);
+    return walls_;
+  }
 
   /// Puts the particles in the order of the neighbour grid's cells (z slabs, then y rows,
   /// then x; NeighborList::spatial_order), so that neighbours in space are neighbours in
@@ -301,7 +307,9 @@ class Engine {
   void adopt_particles(const State& s);
   void particle_pass();
   void rebuild_list();
-  void wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double& Q_wall);
+  /// The contact of particle i with wall w into F, T, Q_wall; [out] gap: a lower bound on
+  /// their distance (m; < 0 when they may touch).
+  void wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double& Q_wall, double& gap);
   /// The sphere-wall contacts of a multi-sphere particle i with wall w: the summed force
   /// (on the wall, N) into F, T as wall_contact; returns whether any touches, and the summed
   /// normal force and deepest overlap for the conduction.
@@ -335,6 +343,10 @@ class Engine {
   /// Per particle, a bound on how far any point of it moved in the last drift, m (0 before
   /// the first): a pair's clearance shrinks by the sum of its two particles' sweeps.
   std::vector<double> sweep_;
+  /// Per particle, a lower bound on its distance to every wall less its sweeps since it was
+  /// measured, m (> 0: the walls are skipped; 0: evaluate them). Not checkpointed: a skipped
+  /// wall changes nothing, so a resume that measures afresh gives the same results.
+  std::vector<double> wall_clear_;
 
   // Pairs.
   NeighborList list_, old_list_;
