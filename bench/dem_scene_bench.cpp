@@ -15,7 +15,8 @@
 // them in the order saved, never sorted. --tile K lays K x K copies of the settled bed side by
 // side in x and y (a box K times as wide and deep, its outer walls moved out; the copies meet
 // where the inner walls stood): the same bed at K^2 times the particles, for the cost per
-// particle-step against the bed's size (the contact history starts afresh, as from a dump).
+// particle-step against the bed's size (the contact history starts afresh, also for K = 1,
+// and 200 steps run before the timing).
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <omp.h>
@@ -79,9 +80,12 @@ int main(int argc, char** argv) {
                  "Cache the bed at this simulated time if it has not settled by then, s (default: "
                  "twice the case's settle.max_time)");
   bool with_heat = false;
-  int tile = 1;
-  app.add_option("--tile", tile, "Time K x K copies of the settled bed side by side (a box of planes)")
+  int tile = 0;
+  app.add_option("--tile", tile,
+                 "Time K x K copies of the settled bed side by side (a box of planes; their "
+                 "contact history begun afresh, also for K = 1)")
       ->check(CLI::Range(1, 16));
+
   bool no_sort = false;
   app.add_flag("--no-sort", no_sort, "Keep the saved particle order (no spatial sorts)");
   app.add_flag("--heat", with_heat, "Also time the steps with heat transfer on; report the overhead");
@@ -158,7 +162,7 @@ int main(int argc, char** argv) {
                              n, e.time(), e.max_speed(), file);
   }
   if (dump_file.empty()) settled = read_checkpoint(file, tag, extras);
-  if (tile > 1) {
+  if (tile > 0) {
     // K x K copies: the domain and the walls facing -x and -y moved out by (K - 1) widths.
     const Vec3 lo = c.settings.domain_lo, hi = c.settings.domain_hi;
     const double wx = hi.x() - lo.x(), wy = hi.y() - lo.y();
@@ -184,9 +188,16 @@ int main(int argc, char** argv) {
         }
       }
     }
+    // The seams (where the inner walls stood) settle and every contact gets a history, as the
+    // saved bed's have: 200 steps before the state is kept.
+    for (int s = 0; s < 200; ++s) {
+      e.step();
+      e.sort_if_due(1);
+    }
     e.save_state(settled);
-    std::cerr << fmt::format("{} x {} copies of the bed: {} particles in a {:.3f} x {:.3f} m box\n",
-                             tile, tile, e.size(), tile * wx, tile * wy);
+    std::cerr << fmt::format("{} x {} copies of the bed: {} particles in a {:.3f} x {:.3f} m box, "
+                             "200 steps run (max speed {:.3g} m/s)\n",
+                             tile, tile, e.size(), tile * wx, tile * wy, e.max_speed());
   }
   omp_set_num_threads(threads);
   struct Timing {
