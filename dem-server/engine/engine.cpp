@@ -618,18 +618,8 @@ bool Engine::sort_spatially() {
   permute(sweep_, 1);
   permute(wall_clear_, 1);
   permute(wall_state_, walls_.size());
-  permute(fluid_.velocity, 1);
-  permute(fluid_.temperature, 1);
-  permute(fluid_.density, 1);
-  permute(fluid_.viscosity, 1);
-  permute(fluid_.conductivity, 1);
-  permute(fluid_.heat_capacity, 1);
-  permute(fluid_.voidage, 1);
-  permute(exchange_.beta, 1);
-  permute(exchange_.beta_v, 1);
-  permute(exchange_.buoyancy, 1);
-  permute(exchange_.hA, 1);
-  permute(exchange_.hA_Tp, 1);
+  fluid_.visit([&](auto& a) { permute(a, 1); });
+  exchange_.visit([&](auto& a) { permute(a, 1); });
   if (list_.built_for(n)) {
     const std::size_t old_pairs = list_.pair_count();
     std::vector<std::uint32_t> from;

@@ -80,6 +80,12 @@ struct FluidForcing {
   std::vector<double> temperature, density, viscosity, conductivity, heat_capacity, voidage;
 
   void resize(std::size_t n);
+  /// Every per-particle array once (Engine::sort_spatially moves them with the particles).
+  template <class Fn>
+  void visit(Fn&& f) {
+    f(velocity); f(temperature); f(density); f(viscosity); f(conductivity); f(heat_capacity);
+    f(voidage);
+  }
 };
 
 /// Exchange with the gas accumulated over DEM steps (time integrals), per particle:
@@ -94,6 +100,11 @@ struct ExchangeIntegrals {
   std::vector<double> hA;      // int h A dt, J/K
   std::vector<double> hA_Tp;   // int h A T_p dt, J
   void reset(std::size_t n);
+  /// Every per-particle array once (as FluidForcing::visit).
+  template <class Fn>
+  void visit(Fn&& f) {
+    f(beta); f(beta_v); f(buoyancy); f(hA); f(hA_Tp);
+  }
 };
 
 /// Heat-rate totals of the last evaluation (W) and energy received since the last reset (J),
