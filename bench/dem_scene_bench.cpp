@@ -23,6 +23,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 
@@ -163,17 +164,29 @@ int main(int argc, char** argv) {
   }
   if (dump_file.empty()) settled = read_checkpoint(file, tag, extras);
   if (tile > 0) {
-    // K x K copies: the domain and the walls facing -x and -y moved out by (K - 1) widths.
-    const Vec3 lo = c.settings.domain_lo, hi = c.settings.domain_hi;
-    const double wx = hi.x() - lo.x(), wy = hi.y() - lo.y();
+    // K x K copies: the domain and the walls facing -x and -y moved out by (K - 1) widths, a
+    // width being the distance between the walls that face each other (the domain may be
+    // wider than the box it holds).
+    double x_lo = NAN, x_hi = NAN, y_lo = NAN, y_hi = NAN;
+    for (const Wall& w : c.walls) {
+      if (w.kind != Wall::Kind::Plane) {
+        std::cerr << "--tile: the wall '" << w.name << "' is not a plane; tiling needs a box\n";
+        return 2;
+      }
+      if (w.direction.x() > 0.5) x_lo = w.point.x();
+      if (w.direction.x() < -0.5) x_hi = w.point.x();
+      if (w.direction.y() > 0.5) y_lo = w.point.y();
+      if (w.direction.y() < -0.5) y_hi = w.point.y();
+    }
+    if (!(x_hi > x_lo && y_hi > y_lo)) {
+      std::cerr << "--tile: the case needs plane walls facing +x, -x, +y and -y around the bed\n";
+      return 2;
+    }
+    const double wx = x_hi - x_lo, wy = y_hi - y_lo;
     for (DemCase* d : {&c, &heated}) {
-      d->settings.domain_hi.x() = lo.x() + tile * wx;
-      d->settings.domain_hi.y() = lo.y() + tile * wy;
+      d->settings.domain_hi.x() += (tile - 1) * wx;
+      d->settings.domain_hi.y() += (tile - 1) * wy;
       for (Wall& w : d->walls) {
-        if (w.kind != Wall::Kind::Plane) {
-          std::cerr << "--tile: the wall '" << w.name << "' is not a plane; tiling needs a box\n";
-          return 2;
-        }
         if (w.direction.x() < -0.5) w.point.x() += (tile - 1) * wx;
         if (w.direction.y() < -0.5) w.point.y() += (tile - 1) * wy;
       }

@@ -50,7 +50,7 @@ Residual residual(const PairEval& e, double mu, double inv_len) {
   r.r1 = e.grad_a + m * e.grad_b;
   r.r2 = e.ga - e.gb;
   const double rn = r.r1.norm();
-  const double denom = e.grad_a.norm() + m * e.grad_b.norm();
+  const double denom = e.na + m * e.nb;
   r.e_n = denom > 0.0 ? rn / denom : 1.0;
   r.e_g = std::fabs(r.r2) * inv_len;
   r.merit = rn * rn + r.r2 * r.r2 * inv_len * inv_len;
@@ -64,7 +64,7 @@ double tangential_curvature(const PairEval& e, const PairHessians& H, double mu)
   // spheres of radius r).
   Vec3 t1, t2;
   tangent_basis(contact_normal(e, Vec3::UnitZ()), t1, t2);
-  return tangential_curvatures(H.a + mu * mu * H.b, e.grad_a, t1, t2).smallest;
+  return tangential_curvatures(H.a + mu * mu * H.b, e.na, t1, t2).smallest;
 }
 
 }  // namespace
@@ -193,7 +193,7 @@ bool solve_midway(const PairPotential& P, const Vec3& x0, double mu0, double kap
     r = best_r;
     // mu^2 = |grad G_A| / |grad G_B| at the solution; an iterate far from that (mu collapsing
     // to 0 drops B from the conditions) is reset to it.
-    const double ga = e.grad_a.norm(), gb = e.grad_b.norm();
+    const double ga = e.na, gb = e.nb;
     const double ratio = gb > 0.0 ? ga / gb : 1.0;
     mu = (best_mu * best_mu < 0.1 * ratio || best_mu * best_mu > 10.0 * ratio) ? std::sqrt(ratio)
                                                                                : best_mu;

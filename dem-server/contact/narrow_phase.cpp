@@ -46,9 +46,8 @@ SuperellipsoidPotential stage_potential(const Shape& S, double t) {
 }
 
 bool normals_oppose(const PairEval& e) {
-  const double na = e.grad_a.norm(), nb = e.grad_b.norm();
-  if (!(na > 0.0 && nb > 0.0)) return false;
-  return e.grad_a.dot(e.grad_b) < -0.99 * na * nb;
+  if (!(e.na > 0.0 && e.nb > 0.0)) return false;
+  return e.grad_a.dot(e.grad_b) < -0.99 * e.na * e.nb;
 }
 
 // Homotopy from the equal-volume spheres (whose midway point is the exact cold start) to the
@@ -163,7 +162,7 @@ bool common_normal(const PairPotential& P, const Vec3& n0, double length, int ma
 ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, double mu, double kappa,
                      const PairEval& e, const PairHessians* H, bool touching, double length,
                      double ray_tol, WarmStart& warm, ContactPoint& out) {
-  const Vec3 n = contact_normal(e, P.pos.normalized());
+  const Vec3 n = contact_normal(e, P.pos);
   warm.kappa = kappa;
   warm.x_body_a = x;
   warm.x_body_b = P.to_b(x);
@@ -186,8 +185,8 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
   }
   Vec3 t1, t2;
   tangent_basis(n, t1, t2);
-  const Curvatures ka = tangential_curvatures(H->a, e.grad_a, t1, t2);
-  const Curvatures kb = tangential_curvatures(H->b, e.grad_b, t1, t2);
+  const Curvatures ka = tangential_curvatures(H->a, e.na, t1, t2);
+  const Curvatures kb = tangential_curvatures(H->b, e.nb, t1, t2);
   // A contact point moves with the more sharply curved surface: for two spheres it follows B
   // by r_A / (r_A + r_B) = kappa_B / (kappa_A + kappa_B) when B slides on A.
   if (ka.mean + kb.mean > 0.0) {
@@ -217,7 +216,7 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
   }
   if (flat_b) {
     const double cb = std::max(0.0, n.dot(H->b * n));
-    tb = ray_to_surface(P.b, P.to_b(x), -nb_body, e.gb, -e.grad_b.dot(n), cb, ray_tol);
+    tb = ray_to_surface(P.b, warm.x_body_b, -nb_body, e.gb, -e.grad_b.dot(n), cb, ray_tol);
   }
   out.overlap = ta + tb;
   if (!flat_a && !flat_b) {
@@ -368,7 +367,7 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
     ++stats.touching;
   }
   // Polish: Newton from the fallback's point gives the midway normal; keep it if it agrees.
-  const double gna = e.grad_a.norm(), gnb = e.grad_b.norm();
+  const double gna = e.na, gnb = e.nb;
   const double mu_f = gna > 0.0 && gnb > 0.0 ? std::sqrt(gna / gnb) : 1.0;
   if (solve_midway(P, mm.x, mu_f, -1.0, length, mo, res) && normals_oppose(res.at) &&
       ((std::max(res.at.ga, res.at.gb) < 0.0) == touching)) {

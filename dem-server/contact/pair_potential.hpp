@@ -14,6 +14,7 @@ namespace bedsim::dem {
 struct PairEval {
   double ga = 0.0, gb = 0.0;                          ///< G_A(x), G_B(x), m
   Vec3 grad_a = Vec3::Zero(), grad_b = Vec3::Zero();  ///< gradients (-), A's frame
+  double na = 0.0, nb = 0.0;                          ///< |grad_a|, |grad_b| (-)
   PotentialCache cache_a{}, cache_b{};                ///< for the Hessians
 };
 
@@ -36,6 +37,10 @@ struct PairPotential {
     Vec3 gb;
     e.gb = b.value(to_b(x), gb, e.cache_b);
     e.grad_b.noalias() = rot * gb;
+    // Every user of an evaluation needs the slopes (the residual, the normal, the curvatures):
+    // taken once here.
+    e.na = e.grad_a.norm();
+    e.nb = e.grad_b.norm();
   }
 
   /// [out] H: the Hessians at the point evaluate() filled e for.
@@ -49,11 +54,14 @@ struct PairPotential {
 };
 
 /// The contact normal at an evaluation: the bisector of the two unit gradients, from A into B
-/// (the midway conditions make them opposite). [in] fallback: used if they cancel.
+/// (the midway conditions make them opposite). [in] fallback: its direction is used if they
+/// cancel (need not be unit; normalised only then).
 inline Vec3 contact_normal(const PairEval& e, const Vec3& fallback) {
-  const Vec3 n = e.grad_a.normalized() - e.grad_b.normalized();
+  const Vec3 ua = e.na > 0.0 ? Vec3(e.grad_a / e.na) : e.grad_a;
+  const Vec3 ub = e.nb > 0.0 ? Vec3(e.grad_b / e.nb) : e.grad_b;
+  const Vec3 n = ua - ub;
   const double nn = n.norm();
-  return nn > 0.0 ? Vec3(n / nn) : fallback;
+  return nn > 0.0 ? Vec3(n / nn) : Vec3(fallback.normalized());
 }
 
 /// An orthonormal basis (t1, t2) of the plane normal to the unit n.
@@ -64,16 +72,16 @@ inline void tangent_basis(const Vec3& n, Vec3& t1, Vec3& t2) {
 }
 
 /// Curvatures (1/m) across the normal of a level surface with Hessian H and gradient g: the
-/// mean and the smaller principal one of H projected on the tangent plane (t1, t2), over |g|
-/// (for a sphere of radius r with G the signed distance: 1/r and 1/r).
+/// mean and the smaller principal one of H projected on the tangent plane (t1, t2), over
+/// [in] slope = |g| (for a sphere of radius r with G the signed distance: 1/r and 1/r).
 struct Curvatures {
   double mean, smallest;
 };
-inline Curvatures tangential_curvatures(const Mat3& H, const Vec3& g, const Vec3& t1,
+inline Curvatures tangential_curvatures(const Mat3& H, double slope, const Vec3& t1,
                                         const Vec3& t2) {
   const Vec3 h1 = H * t1, h2 = H * t2;
   const double m11 = t1.dot(h1), m22 = t2.dot(h2), m12 = t2.dot(h1);
-  const double inv = 1.0 / g.norm();
+  const double inv = 1.0 / slope;
   const double mean = 0.5 * (m11 + m22), dif = 0.5 * (m11 - m22);
   return {mean * inv, (mean - std::sqrt(dif * dif + m12 * m12)) * inv};
 }

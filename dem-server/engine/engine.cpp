@@ -77,17 +77,33 @@ Engine::Engine(std::vector<Material> materials, std::vector<ParticleType> types,
           "type the same contact model");
     }
   }
-  for (const Wall& w : walls_) {
-    if (w.material >= materials_.size()) {
-      throw std::invalid_argument("Engine: wall '" + w.name + "' names a missing material");
-    }
-  }
+  for (const Wall& w : walls_) check_wall(w);
   if (settings_.skin <= 0.0) settings_.skin = 0.1 * r_min;
   max_skin_ = r_min;
   settings_.particle_particle.derive();
   settings_.particle_wall.derive();
   thread_stats_.resize(static_cast<std::size_t>(omp_get_max_threads()));
   build_shell_geometry();
+}
+
+void Engine::check_wall(const Wall& w) const {
+  if (w.material >= materials_.size()) {
+    throw std::invalid_argument("Engine: wall '" + w.name + "' names material " +
+                                std::to_string(w.material) + " of " +
+                                std::to_string(materials_.size()));
+  }
+}
+
+void Engine::set_wall(std::size_t i, Wall w) {
+  if (i >= walls_.size()) {
+    throw std::out_of_range("Engine::set_wall: wall " + std::to_string(i) + " of " +
+                            std::to_string(walls_.size()));
+  }
+  check_wall(w);
+  walls_[i] = std::move(w);
+  // The clearances were measured to the old wall: each particle tests the walls again at its
+  // next step and measures them anew.
+  std::fill(wall_clear_.begin(), wall_clear_.end(), 0.0);
 }
 
 void Engine::build_shell_geometry() {
@@ -412,6 +428,9 @@ void Engine::pair_pass() {
     NarrowPhaseStats stats;
     const std::size_t t = static_cast<std::size_t>(omp_get_thread_num());
     const std::size_t T = static_cast<std::size_t>(omp_get_num_threads());
+    // Fewer threads than planned where the engine is stepped from inside the caller's own
+    // parallel region (engines run side by side; nesting off): equal shares of the team it
+    // got, no timing (SortedRunsAreBitIdenticalAcrossThreadCountsAndResumes).
     const bool planned = T == team;
     const std::size_t lo = planned ? split_[t] : n * t / T, hi = planned ? split_[t + 1] : n * (t + 1) / T;
     const double start = omp_get_wtime();
@@ -556,7 +575,8 @@ void Engine::balance_split(std::size_t n) {
   double total = 0.0;
   for (double b : split_busy_) total += b;
   if (!(total > 0.0)) return;
-  std::vector<std::size_t> next(split_);
+  std::vector<std::size_t>& next = split_next_;  // kept: no allocation per step
+  next = split_;
   std::size_t k = 0;        // the share the cut falls in
   double below = 0.0;       // the cost of the shares before it
   for (std::size_t c = 1; c < T; ++c) {
@@ -568,7 +588,7 @@ void Engine::balance_split(std::size_t n) {
     next[c] = static_cast<std::size_t>(0.5 * (static_cast<double>(split_[c]) + cut) + 0.5);
   }
   for (std::size_t c = 1; c < T; ++c) next[c] = std::clamp(next[c], next[c - 1], n);
-  split_ = next;
+  split_.swap(next);
 }
 
 namespace {

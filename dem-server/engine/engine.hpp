@@ -189,12 +189,9 @@ class Engine {
   const std::vector<Material>& materials() const { return materials_; }
   const std::vector<ParticleType>& types() const { return types_; }
   const std::vector<Wall>& walls() const { return walls_; }
-  /// (Changing a wall's place between steps is allowed through this: the particles' wall
-  /// clearances are reset, so change the walls before the next step, not by a kept reference.)
-  std::vector<Wall>& walls() {
-    std::fill(wall_clear_.begin(), wall_clear_.end(), 0.0);
-    return walls_;
-  }
+  /// Replaces wall i between steps (moved, or its thermal condition or material changed);
+  /// the same checks as the constructor's, and every particle's wall clearance is reset.
+  void set_wall(std::size_t i, Wall w);
 
   /// Puts the particles in the order of the neighbour grid's cells (z slabs, then y rows,
   /// then x; NeighborList::spatial_order), so that neighbours in space are neighbours in
@@ -343,6 +340,7 @@ class Engine {
   /// Heat capacity that an explicit boundary flux sees, J/K: m c, or the surface node's.
   double surface_capacity(std::size_t i) const;
   void build_shell_geometry();
+  void check_wall(const Wall& w) const;  // throws std::invalid_argument naming the wall
 
   std::vector<Material> materials_;
   std::vector<ParticleType> types_;
@@ -405,6 +403,7 @@ class Engine {
   // pair does not change its result), and each thread's busy time of the last pass, s.
   std::vector<std::size_t> split_;
   std::vector<double> split_busy_;
+  std::vector<std::size_t> split_next_;  // balance_split's scratch
   void balance_split(std::size_t n);
 
   double max_skin_ = 0.0;          // the adaptive skin's upper bound, m

@@ -20,7 +20,7 @@ UnitPower::UnitPower(double e) : e_(e) {
   }
 }
 
-FixedRoots::FixedRoots(int n) : n_(n), up_(1.0 / n), down_(-1.0 / n) {
+FixedRoots::FixedRoots(int n) : n_(n), inv_n_(1.0 / n), up_(1.0 / n), down_(-1.0 / n) {
   for (int b = 0; b < n; ++b) {
     fraction_[b] = static_cast<double>(powl(2.0L, static_cast<long double>(b) / n));
   }

@@ -77,10 +77,17 @@ class FixedRoots {
         (bits & ((std::uint64_t{1} << 52) - 1)) | (std::uint64_t{1023} << 52);
     double m;
     std::memcpy(&m, &mantissa, sizeof m);
-    int a = k / n_, b = k % n_;
+    // a = floor(k / n), b = k - a n in [0, n): the quotient from the reciprocal (within 1 of
+    // the true one for |k| <= 1074) and corrected, exactly (an integer division costs more
+    // than the rest of the root here).
+    int a = static_cast<int>(static_cast<double>(k) * inv_n_);
+    int b = k - a * n_;
     if (b < 0) {
       b += n_;
       a -= 1;
+    } else if (b >= n_) {
+      b -= n_;
+      a += 1;
     }
     const std::uint64_t scale_bits = static_cast<std::uint64_t>(a + 1023) << 52;
     double scale;
@@ -95,6 +102,7 @@ class FixedRoots {
 
  private:
   int n_ = 0;
+  double inv_n_ = 0.0;  // 1 / n
   UnitPower up_, down_;
   double fraction_[kMaxN] = {};  // 2^(b/n), b = 0..n-1
 };

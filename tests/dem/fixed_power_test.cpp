@@ -56,6 +56,26 @@ TEST(FixedPower, WithinTwoUlpOfTheExactPower) {
   }
 }
 
+// Scenario: x^(1/n) splits x's binary exponent k into a n + b (0 <= b < n) without an integer
+// division; at every normal exponent k = -1022..0, for every tabulated n, the powers of two
+// 2^k and their neighbours 2^k (1 + 2^-52) and 2^k (2 - 2^-52) are within 2 ulp of powl.
+TEST(FixedPower, EveryBinaryExponentOfEveryBlockiness) {
+  for (int n = 2; n <= FixedRoots::kMaxN; ++n) {
+    const FixedRoots* r = FixedRoots::of(n);
+    ASSERT_NE(r, nullptr);
+    const long double e = 1.0L / n;
+    double worst = 0.0;
+    for (int k = -1022; k <= 0; ++k) {
+      for (const double m : {1.0, 1.0 + 0x1.0p-52, 2.0 - 0x1.0p-52}) {
+        const double x = std::ldexp(m, k);
+        if (x > 1.0) continue;
+        worst = std::max(worst, ulps(r->nth_root(x), powl(x, e)));
+      }
+    }
+    EXPECT_LE(worst, 2.0) << "n = " << n;
+  }
+}
+
 // Scenario: beyond the tabulated ranges (q < 0, q > 1, x > 1, subnormal x, NaN) the result is
 // std::pow's, bit for bit; blockiness outside 2..100 has no table.
 TEST(FixedPower, OutsideItsRangesItIsStdPow) {

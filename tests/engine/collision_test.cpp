@@ -165,6 +165,35 @@ TEST(Collision, DroppedCylinderEndsLyingOnItsSide) {
   EXPECT_NEAR(eng.particles().x[0].z(), 1e-3, 2e-5);  // resting on its radius
 }
 
+// Scenario: a cylinder lying at rest without gravity, 4 mm above the floor for 10 steps (its
+// wall clearance is then positive and the walls are skipped), then the floor moved up by
+// set_wall to 0.05 mm into its underside. The next step must feel it: the contact force is the
+// spring's k_n delta (the particle at rest: no damping, no friction) to 1e-9, and velocity
+// Verlet's closing half kick gives v_z = dt/2 F_z / m. A clearance kept from the old floor
+// would give no force at all.
+TEST(Collision, AWallMovedIntoAParticleActsAtTheNextStep) {
+  const double k_n = 7000.0, dt = 2e-5;
+  const ContactLaw l = law(k_n, 0.3 * k_n, 0.9, 0.3);
+  SceneSpec spec;
+  spec.walls = {plane(Vec3(0, 0, -5e-3), Vec3::UnitZ())};
+  spec.settings = settings(dt, Vec3::Zero(), l, l, Vec3(-0.02, -0.02, -0.01), Vec3(0.02, 0.02, 0.02));
+  Engine eng = make_engine(spec);
+  eng.add_particle(0, Vec3::Zero(), axis_to(Vec3::UnitX()), Vec3::Zero(), Vec3::Zero(), 300.0);
+  for (int s = 0; s < 10; ++s) eng.step();
+  ASSERT_EQ(eng.particles().F[0], Vec3::Zero());
+  const double delta = 5e-5;  // the lying cylinder's underside is at z = -1 mm
+  Wall w = eng.walls()[0];
+  w.point = Vec3(0, 0, -1e-3 + delta);
+  eng.set_wall(0, w);
+  eng.step();
+  const Vec3 F = eng.particles().F[0];
+  EXPECT_NEAR(F.z(), k_n * delta, 1e-9 * k_n * delta);
+  EXPECT_NEAR(F.x(), 0.0, 1e-9 * k_n * delta);
+  EXPECT_NEAR(F.y(), 0.0, 1e-9 * k_n * delta);
+  const double m = spec.materials[0].density * Shape(pin()).volume();
+  EXPECT_NEAR(eng.particles().v[0].z(), 0.5 * dt * F.z() / m, 1e-12);
+}
+
 // Scenario: a pour in which the engine skips pairs by their clearance (a certified gap less
 // the motion since) and the Verlet list: at every 50th step the pairs it finds touching are
 // exactly those a brute-force narrow phase over all N^2/2 pairs finds, up to grazing contacts

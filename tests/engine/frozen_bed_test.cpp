@@ -26,11 +26,13 @@ Engine pour_and_heat() {
   eng.settings().heat.enabled = false;
   for (int s = 0; s < 40000 && (s < 10000 || eng.max_speed() > 5e-3); ++s) eng.step();
   EXPECT_LT(eng.max_speed(), 5e-3) << "the bed did not come to rest";
-  for (Wall& w : eng.walls()) {
+  for (std::size_t k = 0; k < eng.walls().size(); ++k) {
+    Wall w = eng.walls()[k];
     if (w.direction.z() > 0.5) {
       w.thermal = WallThermal::Isothermal;
       w.temperature = kFloor;
       w.material = 0;
+      eng.set_wall(k, w);
     }
   }
   eng.settings().heat.enabled = true;

@@ -195,7 +195,8 @@ TEST(SpatialSort, MovesEveryParticlesStateAndKeepsTheContactsSeenFromTheOtherSid
 
 // Scenario: the heap sorted every 50 steps (sort_if_due after each step) for 600 steps, on one
 // thread and on two, and again interrupted at step 300 by a save and a load into a fresh
-// engine: the three end bit for bit in the same state, in the same order.
+// engine: the three end bit for bit in the same state, in the same order. And two copies run
+// at once from the caller's two threads, each engine then on one thread of its own: the same.
 TEST(SpatialSort, SortedRunsAreBitIdenticalAcrossThreadCountsAndResumes) {
   omp_set_num_threads(1);
   const Engine start = heap();
@@ -239,6 +240,39 @@ TEST(SpatialSort, SortedRunsAreBitIdenticalAcrossThreadCountsAndResumes) {
     EXPECT_EQ(one.L[i], resumed.L[i]) << i;
   }
   EXPECT_GT(moved, one.size() / 2) << "the runs sorted";
+
+  // Two copies stepped at once from the caller's own threads (a sweep of engines run side by
+  // side): each engine plans two shares of its pair pass, but inside an active parallel region
+  // its own regions get one thread (nesting off), so it takes the whole range itself. Both
+  // end as the one-thread run, bit for bit.
+  omp_set_num_threads(2);
+  const int levels = omp_get_max_active_levels();
+  omp_set_max_active_levels(1);
+  std::vector<ParticleArrays> side(2);
+  int planned = 0, got = 0;
+#pragma omp parallel num_threads(2) reduction(max : planned, got)
+  {
+    planned = omp_get_max_threads();
+    Engine e = start;
+    e.settings().sort_interval = 50;
+#pragma omp parallel
+    got = omp_get_num_threads();
+    advance(e, 600);
+    side[static_cast<std::size_t>(omp_get_thread_num())] = e.particles();
+  }
+  omp_set_max_active_levels(levels);
+  omp_set_num_threads(omp_get_num_procs());
+  EXPECT_EQ(planned, 2) << "the engines would plan two threads";
+  EXPECT_EQ(got, 1) << "their regions run on one";
+  for (const ParticleArrays& q : side) {
+    ASSERT_EQ(q.size(), one.size());
+    for (std::size_t i = 0; i < one.size(); ++i) {
+      EXPECT_EQ(one.id[i], q.id[i]) << i;
+      EXPECT_EQ(one.x[i], q.x[i]) << i;
+      EXPECT_EQ(one.v[i], q.v[i]) << i;
+      EXPECT_EQ(one.L[i], q.L[i]) << i;
+    }
+  }
 }
 
 }  // namespace
