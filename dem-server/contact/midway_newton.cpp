@@ -79,13 +79,13 @@ bool solve_midway(const PairPotential& P, const Vec3& x0, double mu0, double kap
   const double cap = opt.step_cap * length;
   Vec3 x = x0;
   double mu = mu0;
-  PairEval e;
+  PairEval& e = out.at;  // iterated in place: no copy out at the end
   P.evaluate(x, e);
   Residual r = residual(e, mu, inv_len);
   out.converged = false;
   out.flat = false;
   out.hessians = false;
-  PairHessians H;
+  PairHessians& H = out.hess;
   double kappa = kappa0;   // tangential curvature at (or next to) x, 1/m; < 0: not known
   bool hess_here = false;  // H holds the Hessians at x
   int it = 0;
@@ -203,8 +203,6 @@ bool solve_midway(const PairPotential& P, const Vec3& x0, double mu0, double kap
   out.x = x;
   out.mu = mu;
   out.kappa = kappa;
-  out.at = e;
-  out.hess = H;
   out.iterations = it;
   out.e_n = r.e_n;
   out.e_g = r.e_g;
