@@ -54,19 +54,18 @@ bool normals_oppose(const PairEval& e) {
 // shapes, each stage's solution starting the next.
 bool homotopy(const Shape& A, const Shape& B, const PairPotential& P, double length,
               const NarrowPhaseOptions& opt, MidwayResult& res, NarrowPhaseStats& stats) {
-  PairPotential stage = P;
-  stage.a = stage_potential(A, 0.0);
-  stage.b = stage_potential(B, 0.0);
   Vec3 x;
   double mu;
-  cold_start(stage, x, mu);
+  {
+    const SuperellipsoidPotential sa = stage_potential(A, 0.0), sb = stage_potential(B, 0.0);
+    cold_start(PairPotential{sa, sb, P.rot, P.pos}, x, mu);
+  }
   const MidwayOptions mo = midway_options(opt, length, contact_extent(A, B));
   bool ok = false;
   for (int k = 1; k <= opt.homotopy_stages; ++k) {
     const double t = static_cast<double>(k) / opt.homotopy_stages;
-    stage.a = stage_potential(A, t);
-    stage.b = stage_potential(B, t);
-    ok = solve_midway(stage, x, mu, -1.0, length, mo, res);
+    const SuperellipsoidPotential sa = stage_potential(A, t), sb = stage_potential(B, t);
+    ok = solve_midway(PairPotential{sa, sb, P.rot, P.pos}, x, mu, -1.0, length, mo, res);
     stats.iterations += static_cast<std::uint64_t>(res.iterations);
     x = res.x;
     mu = res.mu;

@@ -24,7 +24,10 @@ struct PairHessians {
 };
 
 struct PairPotential {
-  SuperellipsoidPotential a, b;
+  // By reference: the shapes' own potentials (or a homotopy stage's), which outlive the pair;
+  // copying two of them per narrow-phase call was a measurable share of it.
+  const SuperellipsoidPotential& a;
+  const SuperellipsoidPotential& b;
   Mat3 rot;  ///< B body -> A body: R_A^T R_B
   Vec3 pos;  ///< B's centroid in A's body frame, m
 
