@@ -78,8 +78,8 @@ class FixedRoots {
     double m;
     std::memcpy(&m, &mantissa, sizeof m);
     // a = floor(k / n), b = k - a n in [0, n): the quotient from the reciprocal (within 1 of
-    // the true one for |k| <= 1074) and corrected, exactly (an integer division costs more
-    // than the rest of the root here).
+    // the true one for |k| <= 1074) and corrected, so exact, without an integer division
+    // (measured only together with another change: docs/performance.md, 1.02x).
     int a = static_cast<int>(static_cast<double>(k) * inv_n_);
     int b = k - a * n_;
     if (b < 0) {
