@@ -2,7 +2,7 @@
 //
 //   dem_scene_bench --scene fixed-bed|fluidized-bed | --case FILE [--lammps-dump FILE]
 //                   [--threads N] [--steps S] [--repeats R] [--cache DIR] [--count N] [--heat]
-//                   [--no-sort] [--tile K]
+//                   [--no-sort] [--tile K [--tile-settle-until S]]
 //
 // The bed is built from the case file (cases/<scene>/<scene>.toml, or --case: particles,
 // walls, contact law, time step), poured and settled once, and cached as a checkpoint in
@@ -15,8 +15,9 @@
 // them in the order saved, never sorted. --tile K lays K x K copies of the settled bed side by
 // side in x and y (a box K times as wide and deep, its outer walls moved out; the copies meet
 // where the inner walls stood): the same bed at K^2 times the particles, for the cost per
-// particle-step against the bed's size (the contact history starts afresh, also for K = 1,
-// and 200 steps run before the timing).
+// particle-step against the bed's size. The tiled bed (its contact history begun afresh, also
+// for K = 1) runs until it has settled by the case's criterion, at least 200 steps and at most
+// --tile-settle-until simulated seconds, and is cached beside the settled bed.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <omp.h>
@@ -86,11 +87,21 @@ int main(int argc, char** argv) {
                  "Time K x K copies of the settled bed side by side (a box of planes; their "
                  "contact history begun afresh, also for K = 1)")
       ->check(CLI::Range(1, 16));
+  double tile_settle_until = 0.5;
+  app.add_option("--tile-settle-until", tile_settle_until,
+                 "With --tile: cache the tiled bed this many simulated seconds after tiling if it "
+                 "has not settled by the case's criterion by then (default 0.5; a cached tiled bed "
+                 "is reused: delete it to settle again)");
 
   bool no_sort = false;
   app.add_flag("--no-sort", no_sort, "Keep the saved particle order (no spatial sorts)");
   app.add_flag("--heat", with_heat, "Also time the steps with heat transfer on; report the overhead");
   CLI11_PARSE(app, argc, argv);
+  if (!(tile_settle_until > 0.0)) {
+    std::cerr << fmt::format("--tile-settle-until: expected a positive time in seconds, got {}\n",
+                             tile_settle_until);
+    return 2;
+  }
 
   if (!case_file.empty()) scene = fs::path(case_file).stem().string();
   DemCase heated = case_file.empty() ? load_scene(scene, count)
@@ -191,26 +202,55 @@ int main(int argc, char** argv) {
         if (w.direction.y() < -0.5) w.point.y() += (tile - 1) * wy;
       }
     }
-    Engine e = make_engine(c);
-    const ParticleArrays& p = settled.particles;
-    for (int ty = 0; ty < tile; ++ty) {
-      for (int tx = 0; tx < tile; ++tx) {
-        const Vec3 shift(tx * wx, ty * wy, 0.0);
-        for (std::size_t i = 0; i < p.size(); ++i) {
-          e.add_particle(p.type[i], p.x[i] + shift, p.q[i], p.v[i], p.omega[i], p.temperature[i]);
+    // The tiled bed settles once (the seams, where the inner walls stood, give way; every
+    // contact gets a history) by the case's own criterion, at least 200 steps, and is cached.
+    const std::string tile_file = fmt::format("{}/{}-{}-tile{}.state", cache, scene, n, tile);
+    const std::string tile_tag = fmt::format("bench {} {} tile {}", scene, n, tile);
+    CheckpointExtras tile_extras;
+    if (fs::exists(tile_file)) {
+      settled = read_checkpoint(tile_file, tile_tag, tile_extras);
+      std::cerr << fmt::format("{} x {} copies of the bed from {} (settled for {:.4f} s after "
+                               "tiling, then max speed {:.3g} m/s)\n",
+                               tile, tile, tile_file, tile_extras["settle_time"],
+                               tile_extras["settle_max_speed"]);
+    } else {
+      Engine e = make_engine(c);
+      const ParticleArrays& p = settled.particles;
+      for (int ty = 0; ty < tile; ++ty) {
+        for (int tx = 0; tx < tile; ++tx) {
+          const Vec3 shift(tx * wx, ty * wy, 0.0);
+          for (std::size_t i = 0; i < p.size(); ++i) {
+            e.add_particle(p.type[i], p.x[i] + shift, p.q[i], p.v[i], p.omega[i], p.temperature[i]);
+          }
         }
       }
+      const auto t0 = std::chrono::steady_clock::now();
+      double calm = 0.0;
+      int taken = 0;
+      while ((taken < 200 || calm < c.settle.hold_time) && e.time() < tile_settle_until) {
+        e.step();
+        e.sort_if_due(1);
+        ++taken;
+        calm = e.max_speed() < c.settle.max_speed ? calm + c.settings.dt : 0.0;
+        if (taken % 1000 == 0) {
+          std::cerr << fmt::format("settling {} x {} copies: t = {:.4f} s, max speed {:.3g} m/s, "
+                                   "calm for {:.4f} s of {:.3f}, {:.0f} s wall\n",
+                                   tile, tile, e.time(), e.max_speed(), calm, c.settle.hold_time,
+                                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        }
+      }
+      const bool calmed = calm >= c.settle.hold_time;
+      e.save_state(settled);
+      tile_extras["settle_time"] = e.time();
+      tile_extras["settle_max_speed"] = e.max_speed();
+      write_checkpoint(tile_file, settled, tile_extras, tile_tag);
+      std::cerr << fmt::format("{} x {} copies of the bed: {} particles in a {:.3f} x {:.3f} m box, "
+                               "{} steps run, {} (max speed {:.3g} m/s); cached in {}\n",
+                               tile, tile, e.size(), tile * wx, tile * wy, taken,
+                               calmed ? "settled by the case's criterion"
+                                      : "NOT settled by the case's criterion",
+                               e.max_speed(), tile_file);
     }
-    // The seams (where the inner walls stood) settle and every contact gets a history, as the
-    // saved bed's have: 200 steps before the state is kept.
-    for (int s = 0; s < 200; ++s) {
-      e.step();
-      e.sort_if_due(1);
-    }
-    e.save_state(settled);
-    std::cerr << fmt::format("{} x {} copies of the bed: {} particles in a {:.3f} x {:.3f} m box, "
-                             "200 steps run (max speed {:.3g} m/s)\n",
-                             tile, tile, e.size(), tile * wx, tile * wy, e.max_speed());
   }
   omp_set_num_threads(threads);
   struct Timing {
