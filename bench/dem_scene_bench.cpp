@@ -16,8 +16,9 @@
 // side in x and y (a box K times as wide and deep, its outer walls moved out; the copies meet
 // where the inner walls stood): the same bed at K^2 times the particles, for the cost per
 // particle-step against the bed's size. The tiled bed (its contact history begun afresh, also
-// for K = 1) runs until it has settled by the case's criterion, at least 200 steps and at most
-// --tile-settle-until simulated seconds, and is cached beside the settled bed.
+// for K = 1) runs until it has settled by the case's criterion, at least 200 steps, but never
+// beyond --tile-settle-until simulated seconds (the cap wins), and is cached beside the
+// settled bed.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <omp.h>
