@@ -149,10 +149,10 @@ int main(int argc, char** argv) {
     Engine e = make_engine(c);
     const auto t0 = std::chrono::steady_clock::now();
     insert_particles(e, c.insertions[0]);
-    double calm = 0.0;
-    while (calm < c.settle.hold_time && e.time() < settle_until) {
+    SettleClock calm(c.settle, c.settings.dt);
+    while (!calm.settled() && e.time() < settle_until) {
       e.step();
-      calm = e.max_speed() < c.settle.max_speed ? calm + c.settings.dt : 0.0;
+      calm.after_step(e.max_speed());
       if (e.step_count() % 5000 == 0) {
         const ParticleArrays& p = e.particles();
         std::size_t fastest = 0;
@@ -171,7 +171,7 @@ int main(int argc, char** argv) {
     e.save_state(s);
     write_checkpoint(file, s, {{"settle_time", e.time()}, {"settle_max_speed", e.max_speed()}}, tag);
     std::cerr << fmt::format("{} {} particles in {:.3f} s simulated (max speed {:.3g} m/s); cached in {}\n",
-                             calm >= c.settle.hold_time ? "settled" : "NOT settled to the case's criterion:",
+                             calm.settled() ? "settled" : "NOT settled to the case's criterion:",
                              n, e.time(), e.max_speed(), file);
   }
   if (dump_file.empty()) settled = read_checkpoint(file, tag, extras);
@@ -226,21 +226,21 @@ int main(int argc, char** argv) {
         }
       }
       const auto t0 = std::chrono::steady_clock::now();
-      double calm = 0.0;
+      SettleClock calm(c.settle, c.settings.dt);
       int taken = 0;
-      while ((taken < 200 || calm < c.settle.hold_time) && e.time() < tile_settle_until) {
+      while ((taken < 200 || !calm.settled()) && e.time() < tile_settle_until) {
         e.step();
         e.sort_if_due(1);
         ++taken;
-        calm = e.max_speed() < c.settle.max_speed ? calm + c.settings.dt : 0.0;
+        calm.after_step(e.max_speed());
         if (taken % 1000 == 0) {
           std::cerr << fmt::format("settling {} x {} copies: t = {:.4f} s, max speed {:.3g} m/s, "
                                    "calm for {:.4f} s of {:.3f}, {:.0f} s wall\n",
-                                   tile, tile, e.time(), e.max_speed(), calm, c.settle.hold_time,
+                                   tile, tile, e.time(), e.max_speed(), calm.calm_time(), c.settle.hold_time,
                                    std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         }
       }
-      const bool calmed = calm >= c.settle.hold_time;
+      const bool calmed = calm.settled();
       e.save_state(settled);
       tile_extras["settle_time"] = e.time();
       tile_extras["settle_max_speed"] = e.max_speed();

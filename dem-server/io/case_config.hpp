@@ -36,6 +36,26 @@ struct SettleSpec {
   double max_time = 5.0;    // s: give up (an error) if not settled by then
 };
 
+/// The settled criterion kept step by step (the DEM server's settling, the benchmark's beds,
+/// the pour test): after each step, after_step() with the step's max speed adds dt to the time spent
+/// below max_speed, or resets it; true once that time reaches hold_time.
+class SettleClock {
+ public:
+  SettleClock(const SettleSpec& spec, double dt)
+      : max_speed_(spec.max_speed), hold_(spec.hold_time), dt_(dt) {}
+  /// [in] max_speed: the fastest particle after the step, m/s.
+  bool after_step(double max_speed) {
+    calm_ = max_speed < max_speed_ ? calm_ + dt_ : 0.0;
+    return settled();
+  }
+  bool settled() const { return calm_ >= hold_; }
+  double calm_time() const { return calm_; }  ///< s below max_speed so far
+
+ private:
+  double max_speed_, hold_, dt_;
+  double calm_ = 0.0;
+};
+
 /// The frozen bed (docs/heat.md "Frozen bed"): once the coupled run has gone on for `after`
 /// with every particle slower than max_speed and the gas lifting less than max_lift of the
 /// bed's weight, the contact network freezes and only heat is integrated on it, in coupling

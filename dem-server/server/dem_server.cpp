@@ -355,16 +355,14 @@ void DemServer::settle() {
   const SettleSpec& s = case_.settle;
   const bool heat = engine_->settings().heat.enabled;
   engine_->settings().heat.enabled = false;  // the bed settles cold; heating starts with the gas
-  const double dt = engine_->settings().dt;
-  double calm = 0.0;
+  SettleClock settle_clock(s, engine_->settings().dt);
   auto last_report = Clock::now();
   while (true) {
     engine_->step();
     engine_->sort_if_due(1);
     const double v = engine_->max_speed();
     watch_speed(v);
-    calm = v < s.max_speed ? calm + dt : 0.0;
-    if (calm >= s.hold_time) break;
+    if (settle_clock.after_step(v)) break;
     if (engine_->time() > s.max_time) {
       throw ServerError(pb::Error::CODE_NUMERICAL, 3,
                         fmt::format("the bed did not settle within settle.max_time = {} s: the "

@@ -42,12 +42,11 @@ TEST(Pour, ThreeThousandCylindersSettleInTheFixedBedBox) {
   ASSERT_EQ(e.size(), 3000u);
 
   const auto t0 = std::chrono::steady_clock::now();
-  double calm = 0.0;
+  SettleClock calm(c.settle, c.settings.dt);
   bool settled = false;
   while (e.time() < c.settle.max_time) {
     e.step();
-    calm = e.max_speed() < c.settle.max_speed ? calm + c.settings.dt : 0.0;
-    if (calm >= c.settle.hold_time) {
+    if (calm.after_step(e.max_speed())) {
       settled = true;
       break;
     }
