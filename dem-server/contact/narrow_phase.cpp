@@ -76,9 +76,10 @@ bool homotopy(const Shape& A, const Shape& B, const PairPotential& P, double len
 // The tangential Hessian of a support function at direction n (A's frame): the radii of
 // curvature of the surface at the support point, |grad G| (P H P)^-1 in the tangent basis
 // (t1, t2) of n, from differentiating grad G(s) = lambda n, G(s) = 0. [in] H, grad: Hessian
-// and gradient of G at the support point (A's frame). False if the surface is flat there.
+// and gradient of G at the support point (A's frame). False if the surface is flat there;
+// [out] well_curved: curved by more than twice the flatness bound.
 bool support_hessian(const Mat3& H, const Vec3& grad, const Vec3& t1, const Vec3& t2,
-                     double length, Eigen::Matrix2d& W) {
+                     double length, Eigen::Matrix2d& W, bool& well_curved) {
   Eigen::Matrix2d M;
   M << t1.dot(H * t1), t1.dot(H * t2), t2.dot(H * t1), t2.dot(H * t2);
   // Flat at the support point (a face, a straight side: a tangential curvature below
@@ -88,7 +89,9 @@ bool support_hessian(const Mat3& H, const Vec3& grad, const Vec3& t1, const Vec3
   const double g = grad.norm();
   const double half_trace = 0.5 * M.trace();
   const double smallest = half_trace - std::sqrt(std::max(0.0, half_trace * half_trace - M.determinant()));
-  if (!(smallest > kFlatCurvature / length * g)) return false;
+  const double bound = kFlatCurvature / length * g;
+  if (!(smallest > bound)) return false;
+  well_curved = smallest > 2.0 * bound;
   W = g * M.inverse();
   return true;
 }
@@ -103,13 +106,15 @@ bool support_hessian(const Mat3& H, const Vec3& grad, const Vec3& t1, const Vec3
 // leaks energy at curved contacts: an ellipsoid pair lost 0.2 % per impact).
 // Newton on the sphere: g = P (s_A - s_B), Riemannian Hessian W_A + W_B - D I. Usually one or
 // two steps from the midway normal, one from the last step's common normal. The result does
-// not depend on the start (the same stationary point, the same flatness test at every
-// iterate), so a warm and a cold solve of one pose agree. [in] P, n0 (A's frame), length,
-// max_iterations; [out] n, sa, sb (A's frame), D. False when a surface is flat at a support
-// point or Newton does not settle: the caller then uses the midway result.
+// not depend on the start (the same stationary point, the same flatness test), so a warm and a
+// cold solve of one pose agree. [in] P, n0 (A's frame), length, max_iterations; [out] n, sa,
+// sb (A's frame), D. False when a surface is flat at a support point or Newton does not
+// settle: the caller then uses the midway result.
 bool common_normal(const PairPotential& P, const Vec3& n0, double length, int max_iterations,
                    Vec3& n, Vec3& sa, Vec3& sb, double& D) {
   n = n0;
+  bool well_curved = false;  // at the last iterate whose curvatures were taken
+  double last_step = 0.0;    // its step, rad
   for (int it = 0; it <= max_iterations; ++it) {
     const Vec3 nb_body = P.rot.transpose() * n;
     sa = P.a.support(n);
@@ -119,24 +124,36 @@ bool common_normal(const PairPotential& P, const Vec3& n0, double length, int ma
     D = n.dot(d);
     Vec3 t1, t2;
     tangent_basis(n, t1, t2);
+    const Eigen::Vector2d g(t1.dot(d), t2.dot(d));
+    // An iterate converged after a small step (below 1e-4 rad; from the last step's normal
+    // typically 1e-6) from one curved by more than twice the flatness bound is accepted on its
+    // support points alone: it cannot be flat (on the paper's cylinders the curvature at the
+    // support point grows about linearly with the angle to a face's normal, 1.2 / L per rad,
+    // and reaches the bound 0.04 rad from it: docs/contact.md), and its curvatures (two values
+    // and Hessians, a quarter of a warm solve) would serve only a next step. Where the skipped
+    // test would have passed, the result is the full test's to the bit (the poured fixed bed
+    // is the same bed with and without the skip).
+    if (it > 0 && well_curved && last_step <= 1e-4 && g.norm() <= 1e-9 * length) return true;
     Vec3 grad_a, grad_b_body;
     Mat3 Ha, Hb_body;
     P.a.value(sa, grad_a, Ha);
     P.b.value(sb_body, grad_b_body, Hb_body);
     const Mat3 Hb = P.rot * Hb_body * P.rot.transpose();
     Eigen::Matrix2d Wa, Wb;
-    if (!support_hessian(Ha, grad_a, t1, t2, length, Wa) ||
-        !support_hessian(Hb, P.rot * grad_b_body, t1, t2, length, Wb)) {
+    bool curved_a = false, curved_b = false;
+    if (!support_hessian(Ha, grad_a, t1, t2, length, Wa, curved_a) ||
+        !support_hessian(Hb, P.rot * grad_b_body, t1, t2, length, Wb, curved_b)) {
       return false;
     }
-    const Eigen::Vector2d g(t1.dot(d), t2.dot(d));
+    well_curved = curved_a && curved_b;
     // Support points on one line along n to 1e-9 L: the torque arm is then exact to that.
     if (g.norm() <= 1e-9 * length) return true;
     if (it == max_iterations) return false;
     const Eigen::Matrix2d H = Wa + Wb - D * Eigen::Matrix2d::Identity();
     if (!(H.determinant() > 0.0) || !(H.trace() > 0.0)) return false;
     const Eigen::Vector2d step = -H.inverse() * g;
-    if (step.norm() > 0.1) return false;  // far from the start: not this contact's normal
+    last_step = step.norm();
+    if (last_step > 0.1) return false;  // far from the start: not this contact's normal
     n = (n + step(0) * t1 + step(1) * t2).normalized();
   }
   return false;
@@ -177,15 +194,24 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
     out.point = pa.position + pa.rotation * (x + (0.5 * (ha - hb + np) - n.dot(x)) * n);
     return ContactStatus::Separated;
   }
-  PairHessians here;
-  if (!H) {
-    P.hessians(e, here);
-    H = &here;
-  }
   Vec3 t1, t2;
   tangent_basis(n, t1, t2);
-  const Curvatures ka = tangential_curvatures(H->a, e.na, t1, t2);
-  const Curvatures kb = tangential_curvatures(H->b, e.nb, t1, t2);
+  // The Hessians projected on the tangent plane: from H where the solver left them, otherwise
+  // from each potential's own (B's in its body frame, with t1, t2 turned there: cheaper than
+  // turning its Hessian into A's frame).
+  Mat3 ha, hb;
+  TangentForm fa, fb;
+  if (H) {
+    fa = tangent_form(H->a, t1, t2);
+    fb = tangent_form(H->b, t1, t2);
+  } else {
+    P.a.hessian(e.cache_a, ha);
+    P.b.hessian(e.cache_b, hb);
+    fa = tangent_form(ha, t1, t2);
+    fb = tangent_form(hb, P.rot.transpose() * t1, P.rot.transpose() * t2);
+  }
+  const Curvatures ka = curvatures(fa, e.na);
+  const Curvatures kb = curvatures(fb, e.nb);
   // A contact point moves with the more sharply curved surface: for two spheres it follows B
   // by r_A / (r_A + r_B) = kappa_B / (kappa_A + kappa_B) when B slides on A.
   if (ka.mean + kb.mean > 0.0) {
@@ -210,11 +236,11 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
     flat_b = (sb + tb * n).norm() > reach;
   }
   if (flat_a) {
-    const double ca = std::max(0.0, n.dot(H->a * n));
+    const double ca = std::max(0.0, H ? n.dot(H->a * n) : n.dot(ha * n));
     ta = ray_to_surface(P.a, x, n, e.ga, e.grad_a.dot(n), ca, ray_tol);
   }
   if (flat_b) {
-    const double cb = std::max(0.0, n.dot(H->b * n));
+    const double cb = std::max(0.0, H ? n.dot(H->b * n) : nb_body.dot(hb * nb_body));
     tb = ray_to_surface(P.b, warm.x_body_b, -nb_body, e.gb, -e.grad_b.dot(n), cb, ray_tol);
   }
   out.overlap = ta + tb;

@@ -80,13 +80,22 @@ inline void tangent_basis(const Vec3& n, Vec3& t1, Vec3& t2) {
 struct Curvatures {
   double mean, smallest;
 };
+/// H projected on the tangent plane (t1, t2): the symmetric 2 x 2 matrix t_i . H t_j.
+struct TangentForm {
+  double m11, m12, m22;
+};
+inline TangentForm tangent_form(const Mat3& H, const Vec3& t1, const Vec3& t2) {
+  const Vec3 h1 = H * t1, h2 = H * t2;
+  return {t1.dot(h1), t2.dot(h1), t2.dot(h2)};
+}
+inline Curvatures curvatures(const TangentForm& f, double slope) {
+  const double inv = 1.0 / slope;
+  const double mean = 0.5 * (f.m11 + f.m22), dif = 0.5 * (f.m11 - f.m22);
+  return {mean * inv, (mean - std::sqrt(dif * dif + f.m12 * f.m12)) * inv};
+}
 inline Curvatures tangential_curvatures(const Mat3& H, double slope, const Vec3& t1,
                                         const Vec3& t2) {
-  const Vec3 h1 = H * t1, h2 = H * t2;
-  const double m11 = t1.dot(h1), m22 = t2.dot(h2), m12 = t2.dot(h1);
-  const double inv = 1.0 / slope;
-  const double mean = 0.5 * (m11 + m22), dif = 0.5 * (m11 - m22);
-  return {mean * inv, (mean - std::sqrt(dif * dif + m12 * m12)) * inv};
+  return curvatures(tangent_form(H, t1, t2), slope);
 }
 
 /// Distance t >= 0 along the unit direction d from x, a point inside, to the surface G = 0 of

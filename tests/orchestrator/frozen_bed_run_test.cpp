@@ -120,8 +120,10 @@ std::vector<std::string> demo_foam(const fs::path& out, const std::string& end_t
 
 // Scenario: the frozen demo with bedsimFoam to 0.25 s, the flow solved every step and every 7
 // steps (docs/fluid-openfoam.md, "The flow of a bed that holds still"). With 7 (prime to the 10
-// steps between outputs): every output row of the frozen bed reports flow_solved = 1 exactly on step numbers divisible by 7 (the
-// voidage holds there; before the freeze it may change or not); the mean temperature
+// steps between outputs): every output row of the frozen bed after the one where it froze
+// reports flow_solved = 1 exactly on step numbers divisible by 7 (the voidage holds there;
+// before the freeze it may change or not, and at the freeze it changed if the bed still moved
+// in the step before: then the flow is solved there, whatever the step); the mean temperature
 // rise agrees with the every-step run within 0.5 %, the pressure drop within 2 %, the gas
 // outlet temperature within 1 % of its rise (the flow lags the gas's heating by at most 7
 // steps). With 1 no flow_solved column is written (what recordings made before it hold). Stopped
@@ -145,6 +147,8 @@ TEST(FrozenBedRun, OpenFoamFlowEverySeventhStepAgreesAndResumesBitIdentical) {
     const auto step = static_cast<long long>(b["step"][i]);
     // Before the freeze every step solves the flow (the resting bed's voidage may hold, but
     // the gas is still developing: only a frozen bed skips).
+    const bool froze_here = frozen && !(b["frozen"][i - 1] > 0.5);
+    if (froze_here && step % 7 != 0) continue;  // solved if the last step moved the bed
     EXPECT_EQ(b["fluid_flow_solved"][i], !frozen || step % 7 == 0 ? 1.0 : 0.0) << "row " << i << ", step " << step;
     if (!frozen) continue;
     (step % 7 == 0 ? solved_frozen : skipped) += 1;
