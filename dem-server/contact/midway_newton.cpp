@@ -110,9 +110,11 @@ bool solve_midway(const PairPotential& P, const Vec3& x0, double mu0, double kap
     if (!hess_here) {
       P.hessians(e, H);
       hess_here = true;
-      // The curvature for the acceptance test at the next point, where only gradients will
-      // be known: worth computing only when that point may pass the normal test.
-      kappa = r.e_n <= 1e3 * opt.tol_normal ? tangential_curvature(e, H, mu) : -1.0;
+      // The curvature at the next point is not known: the acceptance test there takes it
+      // (with the Hessians, which a further step would need anyway) only if the flat-face
+      // bound needs it, which a step converged quadratically (e_n ~ 1e-12) does not. Taking
+      // it here, at the point the step leaves, cost 2 % of the settled fixed bed's step.
+      kappa = -1.0;
     }
     out.hessians = true;
 

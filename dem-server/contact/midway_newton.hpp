@@ -52,7 +52,8 @@ struct MidwayResult {
 /// soon as the normal is good, flat ones (where the point is not unique but the overlap
 /// varies with it if the faces are tilted) iterate until the overlap is.
 /// [in] P: the pair; [in] x0, mu0: start; [in] kappa0: tangential curvature near x0 if known
-/// (1/m; < 0: unknown), e.g. from the last step; [in] length: L, m (smallest semi-axis of the
+/// (1/m; < 0: unknown), e.g. from the last step, for the test at x0 (elsewhere it is computed
+/// from the Hessians where the test needs it); [in] length: L, m (smallest semi-axis of the
 /// pair); [in] opt; [out] out. Returns out.converged.
 bool solve_midway(const PairPotential& P, const Vec3& x0, double mu0, double kappa0, double length,
                   const MidwayOptions& opt, MidwayResult& out);

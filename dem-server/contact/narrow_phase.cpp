@@ -212,6 +212,12 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
   }
   const Curvatures ka = curvatures(fa, e.na);
   const Curvatures kb = curvatures(fb, e.nb);
+  // The curvature of the midway conditions here (M = H_A + mu^2 H_B over |grad G_A|, as the
+  // solver's acceptance test takes it), for the next step's warm start: the solver itself
+  // takes it only where its test needs it.
+  const double m2 = mu * mu;
+  warm.kappa = curvatures(TangentForm{fa.m11 + m2 * fb.m11, fa.m12 + m2 * fb.m12,
+                                      fa.m22 + m2 * fb.m22}, e.na).smallest;
   // A contact point moves with the more sharply curved surface: for two spheres it follows B
   // by r_A / (r_A + r_B) = kappa_B / (kappa_A + kappa_B) when B slides on A.
   if (ka.mean + kb.mean > 0.0) {
@@ -354,10 +360,12 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
     ok = homotopy(A, B, P, length, opt, res, stats);
   }
   if (ok) {
-    if (res.flat) ++stats.flat;
     const bool touching = std::max(res.at.ga, res.at.gb) < 0.0;
     if (touching) ++stats.touching;
     const ContactStatus st = finish(P, pa, res, touching, length, ray_tol, warm, out);
+    // Flat by the curvature finish() took at the contact (the solver takes its own only where
+    // its acceptance test needs it).
+    if (touching ? warm.kappa * length < kFlatCurvature : res.flat) ++stats.flat;
     if (warm.normal_valid) ++stats.common_normal;
     return st;
   }

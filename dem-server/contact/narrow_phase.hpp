@@ -29,8 +29,9 @@ struct WarmStart {
   /// with B): the next start is predicted between the two, weighted by the curvatures.
   Vec3 x_body_b = Vec3::Zero();
   double follow_b = 0.5;
-  /// Tangential curvature of the contact at the last solve, 1/m (< 0: unknown): lets a
-  /// persisting contact be accepted without recomputing Hessians.
+  /// Tangential curvature of the midway conditions at the last touching solve (finish()
+  /// takes it with the curvatures it needs anyway), 1/m (< 0: unknown): lets a persisting
+  /// contact be accepted without recomputing Hessians.
   double kappa = -1.0;
   /// The last common normal (A's body frame) and whether it holds one: a persisting contact
   /// then re-solves only the two-dimensional common-normal problem from it.

@@ -794,14 +794,15 @@ void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double
     return;
   }
   ContactPoint cp;
+  WallPatch patch;  // a flat's foundation (wall_contact.hpp); nothing for spheres
   bool touching = false;
   if (wall.kind == Wall::Kind::Plane) {
     if (gap < 0.0) {
       if (t.sphere) {
         touching = sphere_wall_contact(wall, x, t.shape.params().a, cp);
       } else {
-        touching = plane_contact(t.shape, Pose{x, p_.R[i]}, wall.point, wall.direction, cp) ==
-                   ContactStatus::Touching;
+        touching = plane_contact(t.shape, Pose{x, p_.R[i]}, wall.point, wall.direction, cp,
+                                 &patch) == ContactStatus::Touching;
       }
     }
   } else {
@@ -810,7 +811,7 @@ void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double
         touching = sphere_wall_contact(wall, x, t.shape.params().a, cp);
       } else {
         touching = cylinder_inside_contact(t.shape, Pose{x, p_.R[i]}, wall.point, wall.direction,
-                                           wall.radius, cp) == ContactStatus::Touching;
+                                           wall.radius, cp, &patch) == ContactStatus::Touching;
       }
     }
   }
@@ -825,10 +826,17 @@ void Engine::wall_contact(std::size_t i, std::size_t w, Vec3& F, Vec3& T, double
   // The wall is body B at rest: v_rel = 0 - v_particle(point).
   const Vec3 v_rel = -(p_.v[i] + p_.omega[i].cross(cp.point - x));
   double f_n = 0.0;
-  const Vec3 f_wall = spring_dashpot(settings_.particle_wall, wall_dashpot(p_.type[i]), cp.normal,
-                                     cp.overlap, v_rel, settings_.dt, ws.xi, f_n);
+  const Dashpot& dashpot = wall_dashpot(p_.type[i]);
+  const Vec3 f_wall = spring_dashpot(settings_.particle_wall, dashpot, cp.normal, cp.overlap, v_rel,
+                                     settings_.dt, ws.xi, f_n);
   F -= f_wall;
   T -= (cp.point - x).cross(f_wall);
+  // The dashpots spread over a flat's wet area: the normal one damps its rocking, the tangential
+  // one its spin about the normal (both zero for a curved contact).
+  if (!t.sphere) {
+    T -= dashpot.c_n * (patch.rocking * p_.omega[i]) +
+         (dashpot.c_t * patch.twist * p_.omega[i].dot(cp.normal)) * cp.normal;
+  }
   conduct(f_n, cp.overlap);
 }
 
@@ -1070,14 +1078,15 @@ double Engine::spring_energy() const {
         continue;
       }
       ContactPoint cp;
+      WallPatch patch;
       const Pose pose{p_.x[i], p_.R[i]};
       const ContactStatus st =
           wall.kind == Wall::Kind::Plane
-              ? plane_contact(t.shape, pose, wall.point, wall.direction, cp)
+              ? plane_contact(t.shape, pose, wall.point, wall.direction, cp, &patch)
               : cylinder_inside_contact(t.shape, pose, wall.point, wall.direction, wall.radius,
-                                        cp);
+                                        cp, &patch);
       if (st == ContactStatus::Touching) {
-        e += 0.5 * pw.k_n * cp.overlap * cp.overlap +
+        e += 0.5 * pw.k_n * patch.mean_square_depth +
              0.5 * pw.k_t * wall_state_[i * walls_.size() + w].xi.squaredNorm();
       }
     }

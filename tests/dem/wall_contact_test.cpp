@@ -4,6 +4,7 @@
 #include "contact/wall_contact.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -76,6 +77,160 @@ TEST(PlaneContact, CylinderLowestPointMatchesDenseSampling) {
     EXPECT_LE(-sampled, p.c * std::cos(tilt) + p.a * std::sin(tilt) + 1e-15);
     EXPECT_LT((cp.normal + Vec3::UnitZ()).norm(), 1e-15);
   }
+}
+
+// The paper's cylinder lying on its side on the floor z = 0 (axis along x), rocked about y
+// through level in steps of 1e-6 rad, its deepest point kept 1 um deep. The deepest point
+// leaps from one end of the straight side to the other (by 2 mm in one step: where the s1 = 20
+// profile's slope equals the tilt, (tilt c / a)^(1/19) of the half-length out; the reference
+// that the test can tell), the contact point must not: at level it is at the middle (1e-9 m, by
+// symmetry), and it moves by less than 0.05 mm per step, to the deeper end as the other lifts
+// out of the plane (a tilt of depth / length, ~2e-4 rad), staying over the part that
+// penetrates. Its height is midway through the overlap.
+TEST(PlaneContact, FlatSideActsAtItsPressuresResultantAndMovesContinuously) {
+  const Shape cyl(kCylinder);
+  const double depth = 1e-6;
+  double last_x = NAN, last_overlap = NAN, last_deepest_x = NAN, largest_step = 0.0,
+         deepest_jump = 0.0;
+  for (int k = -500; k <= 500; ++k) {
+    const double tilt = 1e-6 * k;
+    const Mat3 R = rotation(Vec3::UnitY(), 0.5 * kPi + tilt);  // body z (the axis) near world x
+    // The lowest point of the body at this tilt, then the centre set so that it is `depth` deep.
+    const Vec3 low = R * cyl.support(R.transpose() * Vec3(0, 0, -1));
+    const Vec3 centre(0.0, 0.0, -low[2] - depth);
+    ContactPoint cp;
+    ASSERT_EQ(plane_contact(cyl, Pose{centre, R}, Vec3::Zero(), Vec3::UnitZ(), cp),
+              ContactStatus::Touching);
+    SCOPED_TRACE(testing::Message() << "tilt " << tilt);
+    // The foundation's mean depth: the deepest point's when level, less when tilted.
+    EXPECT_LE(cp.overlap, depth * (1.0 + 1e-12));
+    EXPECT_GT(cp.overlap, 0.0);
+    EXPECT_NEAR(cp.point[2], -0.5 * depth, 1e-12);
+    if (k == 0) {
+      EXPECT_NEAR(cp.point[0], 0.0, 1e-9);
+      EXPECT_NEAR(cp.overlap, depth, 1e-15);
+    }
+    // Over the part below the plane: where the side's depth, linear along it, is positive.
+    const double deepest_x = low[0];
+    const double slope = std::tan(std::fabs(tilt));  // depth lost per metre from the deep end
+    if (slope > 0.0) {
+      const double wet = depth / slope;  // length of the side below the plane from the deep end
+      EXPECT_LE(std::fabs(cp.point[0] - deepest_x), wet + 1e-9);
+    }
+    if (k > -500) {
+      EXPECT_LT(std::fabs(cp.overlap - last_overlap), 0.02 * depth);
+      largest_step = std::max(largest_step, std::fabs(cp.point[0] - last_x));
+      deepest_jump = std::max(deepest_jump, std::fabs(deepest_x - last_deepest_x));
+    }
+    last_x = cp.point[0];
+    last_overlap = cp.overlap;
+    last_deepest_x = deepest_x;
+  }
+  std::printf("  largest step of the deepest point %.3g m, of the contact point %.3g m\n",
+              deepest_jump, largest_step);
+  EXPECT_GT(deepest_jump, 1.5e-3);
+  EXPECT_LT(largest_step, 5e-5);
+}
+
+// The cylinder standing on its flat end, tilted slightly in any direction, 1 um deep: the
+// contact point lies on the face, at the axis when level (1e-12 m) and towards the deeper rim
+// when tilted, never beyond the face's flat part (0.8 mm from the axis).
+TEST(PlaneContact, FlatEndOnThePlaneActsInsideTheFace) {
+  const Shape cyl(kCylinder);
+  for (const Vec3& tilt_axis : {Vec3(1, 0, 0), Vec3(0.6, 0.8, 0), Vec3(-0.3, 0.4, 0)}) {
+    for (double tilt : {0.0, 1e-5, 1e-4, 1e-3}) {
+      const Mat3 R = rotation(tilt_axis, tilt);
+      const Vec3 low = R * cyl.support(R.transpose() * Vec3(0, 0, -1));
+      const Vec3 centre(0.01, 0.02, -low[2] - 1e-6);
+      ContactPoint cp;
+      ASSERT_EQ(plane_contact(cyl, Pose{centre, R}, Vec3::Zero(), Vec3::UnitZ(), cp),
+                ContactStatus::Touching);
+      SCOPED_TRACE(testing::Message() << "tilt " << tilt);
+      const Vec3 off = cp.point - centre;
+      const double r = std::hypot(off[0], off[1]);
+      if (tilt == 0.0) {
+        EXPECT_LT(r, 1e-12);
+      } else {
+        EXPECT_LT(r, 0.8e-3);
+        // towards the deeper rim: the side of the axis where the tilted face dips
+        EXPECT_GT(off[0] * low[0] + off[1] * low[1], 0.0);  // low: from the centre
+      }
+    }
+  }
+}
+
+// The work of a wall's contact force and torque around a closed path of the particle's pose
+// vanishes if they derive from an energy: otherwise a particle rocking on the wall gains (or
+// loses) that work every cycle, whatever the damping. `contact(h, tilt)`: the contact of the
+// paper's cylinder lying on the wall with its centre at height h above the wall's tangent plane
+// and tilted about the horizontal axis across it; the force on the particle is k x overlap
+// along the wall's normal at the contact point. Around the rectangle h in [r - 1.5 um, r - 0.5
+// um], tilt in [0, 5e-4] rad (one end of the side lifts out of the wall at about 2e-4 rad), by
+// the trapezoidal rule with 2000 steps a side, the net work must be below 1e-4 of the work
+// done along the path's parts (sum of |dW|). Measured (2026-12-24): the foundation 8e-10; the
+// single deepest point 3.6e-5 (it derives from k_n / 2 x depth^2, but its torque switches sign
+// at level, where the quadrature cannot follow); the deepest point's depth acting at the
+// resultant of corners taken in directions fixed in the world, 0.30 (tried: it rocked pins on
+// the floor of the poured bed instead of resting them).
+template <class Contact>
+void expect_loop_work_vanishes(const Contact& contact) {
+  const double k = 7000.0, r = 1e-3;
+  const double h0 = r - 1.5e-6, h1 = r - 0.5e-6, t0 = 0.0, t1 = 5e-4;
+  const int n = 2000;
+  // The path's corners in (h, tilt), counter-clockwise.
+  const double path[5][2] = {{h0, t0}, {h1, t0}, {h1, t1}, {h0, t1}, {h0, t0}};
+  auto generalized = [&](double h, double tilt, double& fh, double& ft) {
+    Vec3 centre, normal;
+    ContactPoint cp;
+    contact(h, tilt, centre, normal, cp);
+    const Vec3 f = cp.overlap > 0.0 ? Vec3(-k * cp.overlap * cp.normal) : Vec3::Zero();
+    fh = f.dot(normal);                                 // along the height
+    ft = ((cp.point - centre).cross(f)).dot(Vec3::UnitY());  // about the tilt's axis
+  };
+  double work = 0.0, gross = 0.0;
+  for (int side = 0; side < 4; ++side) {
+    for (int i = 0; i < n; ++i) {
+      const double s0 = double(i) / n, s1 = double(i + 1) / n;
+      const double ha = path[side][0] + s0 * (path[side + 1][0] - path[side][0]);
+      const double ta = path[side][1] + s0 * (path[side + 1][1] - path[side][1]);
+      const double hb = path[side][0] + s1 * (path[side + 1][0] - path[side][0]);
+      const double tb = path[side][1] + s1 * (path[side + 1][1] - path[side][1]);
+      double fha, fta, fhb, ftb;
+      generalized(ha, ta, fha, fta);
+      generalized(hb, tb, fhb, ftb);
+      const double dw = 0.5 * (fha + fhb) * (hb - ha) + 0.5 * (fta + ftb) * (tb - ta);
+      work += dw;
+      gross += std::fabs(dw);
+    }
+  }
+  std::printf("  net work around the loop %.3g J of %.3g J done along it (%.2g)\n", work, gross,
+              work / gross);
+  EXPECT_LT(std::fabs(work), 1e-4 * gross);
+}
+
+TEST(PlaneContact, FlatSideOnTheFloorDoesNoWorkAroundAClosedPath) {
+  const Shape cyl(kCylinder);
+  expect_loop_work_vanishes([&](double h, double tilt, Vec3& centre, Vec3& normal, ContactPoint& cp) {
+    const Mat3 R = rotation(Vec3::UnitY(), 0.5 * kPi + tilt);
+    centre = Vec3(0.0, 0.0, h);
+    normal = Vec3::UnitZ();
+    plane_contact(cyl, Pose{centre, R}, Vec3::Zero(), Vec3::UnitZ(), cp);
+  });
+}
+
+// The same against the column of the fluidized bed (radius 40 mm, axis vertical): the pin lies
+// on its side along the wall, vertically (the wall straight along it), its centre 39 mm + h off
+// the axis, h measured inwards from the wall.
+TEST(CylinderInsideContact, FlatSideAlongTheWallDoesNoWorkAroundAClosedPath) {
+  const Shape cyl(kCylinder);
+  const double radius = 0.04;
+  expect_loop_work_vanishes([&](double h, double tilt, Vec3& centre, Vec3& normal, ContactPoint& cp) {
+    // body z (the axis) vertical, tilted about world y; the wall at x = +radius.
+    const Mat3 R = rotation(Vec3::UnitY(), tilt);
+    centre = Vec3(radius - h, 0.0, 0.0);
+    normal = Vec3(-1.0, 0.0, 0.0);
+    cylinder_inside_contact(cyl, Pose{centre, R}, Vec3::Zero(), Vec3::UnitZ(), radius, cp);
+  });
 }
 
 TEST(CylinderInsideContact, DeepestPointMatchesDenseSampling) {

@@ -165,6 +165,68 @@ TEST(Collision, DroppedCylinderEndsLyingOnItsSide) {
   EXPECT_NEAR(eng.particles().x[0].z(), 1e-3, 2e-5);  // resting on its radius
 }
 
+// Scenario: a pin lying on its side on the floor under gravity, e = 1 and no friction, at the
+// height where its weight rests on the spring, set rocking about the horizontal axis across it
+// (the force law's k_n = 7000 N/m, dt = 2e-5 s: about 50 steps per rocking period). With e = 1
+// the energy the rocking starts with, E_0 (its kinetic energy), must be kept: over 1e5 steps
+// (2 s, about 2000 periods) the total energy (kinetic, gravitational, elastic) stays within 5 %
+// of E_0 of where it started, for rocking that keeps both ends on the floor (0.2 rad/s) and
+// rocking that lifts them in turn (2 rad/s). Measured (2026-12-24): the flat's foundation
+// 0.24 % and 2.1 % (velocity Verlet's own error, bounded); the single deepest point of the
+// side, used before, 2700 and 19 times E_0: its torque switches from one end to the other in
+// one step as the pin rocks through level, and the pin gained energy at each switch.
+TEST(Collision, APinRockingOnTheFloorKeepsItsEnergy) {
+  for (const double spin : {0.2, 2.0}) {
+    SceneSpec spec;
+    const ContactLaw l = law(7000.0, 2000.0, 1.0, 0.0);
+    spec.walls = {plane(Vec3::Zero(), Vec3::UnitZ())};
+    spec.settings = settings(2e-5, Vec3(0, 0, -9.81), l, l, Vec3(-0.05, -0.05, 0),
+                             Vec3(0.05, 0.05, 0.05));
+    Engine eng = make_engine(spec);
+    const double m = spec.materials[0].density * Shape(pin()).volume();
+    const double rest = m * 9.81 / l.k_n;  // the spring's compression under the weight
+    eng.add_particle(0, Vec3(0, 0, 1e-3 - rest), axis_to(Vec3::UnitX()), Vec3::Zero(),
+                     Vec3(0, spin, 0), 300.0);
+    const double e_rock = eng.kinetic_energy();
+    auto energy = [&] {
+      return eng.kinetic_energy() + eng.gravitational_energy() + eng.spring_energy();
+    };
+    eng.step();
+    const double e0 = energy();
+    double worst = 0.0;
+    for (int s = 0; s < 100000; ++s) {
+      eng.step();
+      if (s % 10 == 0) worst = std::max(worst, std::abs(energy() - e0) / e_rock);
+    }
+    std::printf("  rocking at %.1f rad/s: worst energy error %.3g of the rocking's energy\n", spin,
+                worst);
+    EXPECT_LT(worst, 0.05) << "spin " << spin;
+  }
+}
+
+// Scenario: a pin standing on its end on the floor under gravity (e = 0.9, friction 0.3),
+// spinning about its vertical axis at 10 rad/s. The floor presses on the whole end face, and
+// friction over it brakes the spin (a Coulomb disc under the pin's weight would stop in about
+// 3 ms); the face's contact point sits at the axis, where the spin moves nothing, so only the
+// tangential dashpot spread over the face (WallPatch::twist) brakes it. The spin must fall below
+// 1 % of its start within 0.1 s (its e-folding time is about 10 ms), and the pin stay upright.
+TEST(Collision, APinSpinningOnItsEndIsBrakedByTheFloor) {
+  SceneSpec spec;
+  const ContactLaw l = law(7000.0, 2000.0, 0.9, 0.3);
+  spec.walls = {plane(Vec3::Zero(), Vec3::UnitZ())};
+  spec.settings = settings(2e-5, Vec3(0, 0, -9.81), l, l, Vec3(-0.05, -0.05, 0),
+                           Vec3(0.05, 0.05, 0.05));
+  Engine eng = make_engine(spec);
+  const double m = spec.materials[0].density * Shape(pin()).volume();
+  eng.add_particle(0, Vec3(0, 0, 3e-3 - m * 9.81 / l.k_n), Quat::Identity(), Vec3::Zero(),
+                   Vec3(0, 0, 10.0), 300.0);
+  for (int s = 0; s < 5000; ++s) eng.step();
+  const Vec3 omega = eng.particles().omega[0];
+  std::printf("  spin after 0.1 s: %.3g rad/s\n", omega.z());
+  EXPECT_LT(std::fabs(omega.z()), 0.1);
+  EXPECT_GT(eng.particles().R[0](2, 2), 0.9999);  // still upright
+}
+
 // Scenario: a cylinder lying at rest without gravity, 4 mm above the floor for 10 steps (its
 // wall clearance is then positive and the walls are skipped), then the floor moved up by
 // set_wall to 0.05 mm into its underside. The next step must feel it: the contact force is the

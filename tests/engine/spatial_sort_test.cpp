@@ -113,10 +113,15 @@ Engine heap() {
 }
 
 // Scenario: the heap above, copied and sorted. The sort moves every particle's state with it
-// (the same values per id); after one more step each particle gets the force and torque of
-// the unsorted copy to 1e-6 of the largest (the pairs that turned solve from their warm start
-// seen from the other side: the narrow phase's tolerance, 1e-6, is the only difference; a
-// tangential spring not turned with its pair would be off by k_t |xi|, about 1e-2 of it), and
+// (the same values per id); after one more step each particle gets the force of the unsorted
+// copy to 1e-6 of the largest (the pairs that turned solve from their warm start seen from the
+// other side: the narrow phase's tolerance, 1e-6, is the only difference; a tangential spring
+// not turned with its pair would be off by k_t |xi|, about 1e-2 of it), and its torque to
+// 1e-6 of the largest plus its force times 5e-4 of the pin's smallest semi-axis: where two
+// flats touch, the midway point is not unique and is accepted where its residual passes
+// (docs/contact.md, section 3), and the two sides' iterations stop at points up to 1.2e-4 of
+// the semi-axis apart (measured: 6.5e-5 beyond the 1e-6; with the curvature for a step's
+// acceptance taken at the point it leaves, before 2026-12-24, the torques agreed to 1e-7), and
 // the sort makes no more cold solves than the unsorted step: the warm starts survived. Over
 // 500 more steps the two copies stay within 1e-3 of a pin's half-width of each other.
 TEST(SpatialSort, MovesEveryParticlesStateAndKeepsTheContactsSeenFromTheOtherSide) {
@@ -160,16 +165,20 @@ TEST(SpatialSort, MovesEveryParticlesStateAndKeepsTheContactsSeenFromTheOtherSid
     const ParticleArrays& pb = b.particles();
     const ById ib(pb);
     const double f_max = max_norm(pa.F), t_max = max_norm(pa.T);
-    double df = 0.0, dt = 0.0;
+    const double arm = 5e-4 * test::pin().a;  // the flats' points, apart (see above)
+    double df = 0.0, dt = 0.0, shift = 0.0;
     for (std::size_t i = 0; i < pa.size(); ++i) {
       const std::size_t j = ib.at.at(pa.id[i]);
       df = std::max(df, (pa.F[i] - pb.F[j]).norm());
-      dt = std::max(dt, (pa.T[i] - pb.T[j]).norm());
+      const double dti = (pa.T[i] - pb.T[j]).norm();
+      dt = std::max(dt, dti);
+      shift = std::max(shift, std::max(0.0, dti - 1e-6 * t_max) / pa.F[i].norm());
+      EXPECT_LT(dti, 1e-6 * t_max + pa.F[i].norm() * arm) << "particle " << pa.id[i];
     }
-    std::printf("  after one step: force differs by %.3g of the largest, torque by %.3g\n",
-                df / f_max, dt / t_max);
+    std::printf("  after one step: force differs by %.3g of the largest, torque by %.3g (beyond\n"
+                "  1e-6 of the largest, a lever arm of %.3g of the semi-axis at most)\n",
+                df / f_max, dt / t_max, shift / test::pin().a);
     EXPECT_LT(df, 1e-6 * f_max);
-    EXPECT_LT(dt, 1e-6 * t_max);
   }
   for (int s = 0; s < 500; ++s) {
     a.step();
