@@ -36,6 +36,43 @@ std::optional<Vec3> vector_at(const toml::table& root, const std::string& path) 
   return v;
 }
 
+// The largest (s x n)^T I^-1 (s x n) over the surface, 1/(kg m^2) x m^2 = 1/kg: how much a
+// contact's rotation at its lever arm adds to its compliance, 1 / m. A normal force at the
+// surface point s with normal n (the support point of n) turns the particle about its centre
+// with the lever s x n; the point then moves along n as if the mass were 1 / (1 / m + that).
+// Zero for spheres (n through the centre); for the paper's 2 x 2 x 6 mm cylinder 2.8 / m, a
+// side touched at its end (lever c about a crosswise axis). The normals of one octant (the
+// shapes are symmetric about their body planes), 64 x 64 of them, and around the largest
+// again at a 64th of the spacing.
+double lever_compliance(const Shape& shape, double density) {
+  const Vec3 inv_I = (density * shape.inertia_per_density()).cwiseInverse();
+  auto at = [&](double theta, double phi) {
+    const Vec3 n(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta));
+    const Vec3 l = shape.support(n).cross(n);
+    return l.cwiseProduct(l).dot(inv_I);
+  };
+  constexpr int kGrid = 64;
+  const double h = 0.5 * M_PI / kGrid;
+  double best = 0.0, best_theta = 0.0, best_phi = 0.0;
+  for (int i = 0; i <= kGrid; ++i) {
+    for (int j = 0; j <= kGrid; ++j) {
+      const double v = at(i * h, j * h);
+      if (v > best) {
+        best = v;
+        best_theta = i * h;
+        best_phi = j * h;
+      }
+    }
+  }
+  const double center_theta = best_theta, center_phi = best_phi;
+  for (int i = -kGrid; i <= kGrid; ++i) {
+    for (int j = -kGrid; j <= kGrid; ++j) {
+      best = std::max(best, at(center_theta + i * h / kGrid, center_phi + j * h / kGrid));
+    }
+  }
+  return best;
+}
+
 }  // namespace
 
 std::string format_limit(const LimitReport& l, bool forced) {
@@ -509,6 +546,66 @@ std::vector<LimitReport> dem_limits(const DemCase& c) {
         "contact time {:.3g} s; below about 10 steps per contact the restitution and the "
         "contact forces lose accuracy (20 steps keep e within 2 %)", contact_time);
     out.push_back(steps);
+  }
+  // The same contacts where they turn the particle (an elongated particle touched at its end):
+  // the stiffest mode of a contact is k_n over 1 / (1/m + lever compliance) per particle, and
+  // it is what the six-step oscillation of pellets resting on pellets in the poured fluidized
+  // bed is (omega dt = 1.05 at dt = 4e-5 s; docs/contact.md, "Known limits"). Reported where
+  // the turning adds more than 10 % to some type's compliance (not for spheres).
+  double w_max = 0.0, w_trans = 0.0;
+  std::string turned;
+  for (const ParticleType& t : c.types) {
+    const double density = c.materials[t.material].density;
+    const double m = density * t.shape.volume();
+    const double w = 1.0 / m + lever_compliance(t.shape, density);
+    if (w > 1.1 / m && w > w_max) {
+      w_max = w;
+      w_trans = 1.0 / m;
+      turned = t.name;
+    }
+  }
+  if (w_max > 0.0) {
+    for (const Pairing& p : pairings) {
+      if (std::string(p.name) == "particle-wall" && c.walls.empty()) continue;
+      // Two particles alike both turn: their compliances add (a wall's is zero).
+      const double w = std::string(p.name) == "particle-wall" ? w_max : 2.0 * w_max;
+      const double omega = std::sqrt(springs * p.law->k_n * w);
+      const double critical = 2.0 / omega;
+      const double contact_time = M_PI / omega;
+      LimitReport stab;
+      stab.name = fmt::format("dem.dt against the critical step of a {} contact turning '{}' "
+                              "at its lever arm", p.name, turned);
+      stab.key = "dem.dt";
+      stab.value = dt;
+      stab.limit = critical;
+      stab.unit = "s";
+      stab.hard = true;
+      stab.violated = dt >= critical;
+      stab.advice = fmt::format(
+          "a contact at the end of an elongated particle turns it: the effective mass is {:.3g} "
+          "of the particle's ({} for this pairing), and the explicit integration is unstable "
+          "above 2 / omega = {:.3g} s; reduce dem.dt (to {:.3g} s for 10 steps per contact)",
+          w_trans / w_max, p.name == std::string("particle-wall") ? "one particle" : "two",
+          critical, contact_time / 10.0);
+      out.push_back(stab);
+      LimitReport steps;
+      steps.name = fmt::format("steps per {} contact turning '{}' at its lever arm", p.name, turned);
+      steps.key = "dem.dt";
+      steps.value = contact_time / dt;
+      steps.limit = 6.0;
+      steps.unit = "-";
+      steps.hard = false;
+      steps.violated = steps.value < steps.limit;
+      // The limit lies between what the poured fluidized bed showed at its two steps: 4.2
+      // (dt = 4e-5 s, pellets resting on pellets kept rocking at six steps per period) and 8.5
+      // (2e-5 s, the same damped within 2 ms).
+      steps.advice = fmt::format(
+          "contact time {:.3g} s in the mode where the contact turns the particle; at 4.2 steps "
+          "per contact pellets resting on others in a poured bed kept rocking at six steps per "
+          "period and the bed did not settle, at 8.5 they came to rest (docs/stability.md)",
+          contact_time);
+      out.push_back(steps);
+    }
   }
   return out;
 }

@@ -227,6 +227,94 @@ TEST(Limits, CheckRefusesADemStepAboveTheExplicitDragLimit) {
   }
 }
 
+/// A prolate spheroid (semi-axes a, a, c = 3a, 700 kg/m^3) set down on the floor z = 0 in
+/// gravity, at rest, its axis at alpha from the vertical, friction 0 and e = 1 (no tangential
+/// spring, no dashpot): it topples. 1000 DEM steps of dt; returns the largest speed, and in
+/// `bound` the speed its fall could give it at most, sqrt(2 g (h - a)) (h: the centre's
+/// starting height, a: lying flat).
+double toppling_speed(double dt, double alpha, double* bound) {
+  const double a = 1e-3, c = 3e-3;
+  ParticleType t{Shape(ShapeParams{a, a, c, 2.0, 2.0})};
+  t.name = "spheroids";
+  DemSettings settings = quiet_settings(dt, Vec3(-0.01, -0.01, 0.0), Vec3(0.01, 0.01, 0.02));
+  settings.gravity = Vec3(0, 0, -9.81);
+  settings.particle_particle.restitution = 1.0;
+  settings.particle_particle.friction = 0.0;
+  settings.particle_particle.derive();
+  settings.particle_wall = settings.particle_particle;
+  Wall floor;
+  floor.name = "floor";
+  floor.kind = Wall::Kind::Plane;
+  floor.point = Vec3::Zero();
+  floor.direction = Vec3::UnitZ();
+  Engine eng({light_material(700.0)}, {t}, {floor}, settings);
+  // The lowest point's depth below the centre: the support value along -z.
+  const double h = std::sqrt(c * c * std::cos(alpha) * std::cos(alpha) +
+                             a * a * std::sin(alpha) * std::sin(alpha));
+  const Quat q(Eigen::AngleAxisd(alpha, Vec3::UnitY()));
+  eng.add_particle(0, Vec3(0, 0, h), q, Vec3::Zero(), Vec3::Zero(), 300.0);
+  *bound = std::sqrt(2.0 * 9.81 * (h - a));
+  double v_max = 0.0;
+  for (int s = 0; s < 1000; ++s) {
+    eng.step();
+    v_max = std::max(v_max, eng.max_speed());
+  }
+  return v_max;
+}
+
+// Scenario: a contact at the end of an elongated particle turns it, and the point moves along
+// the normal as if the mass were 1 / (1/m + (s x n)^T I^-1 (s x n)): for a prolate spheroid the
+// largest lever |s x n| is c - a (the normal line's largest distance from the centre of an
+// ellipse), and I = m (a^2 + c^2) / 5 about a crosswise axis, so the particle-wall mode's
+// critical step is 2 / sqrt(k_n (1/m + (c - a)^2 / I)), 0.58 of the translational 2 sqrt(m / k_n)
+// for c = 3a. The check reports it to 1e-6 (and twice the compliance between two particles);
+// a sphere gets no such report (its normals pass through the centre). Past it the contact
+// gains energy: the spheroid set down on the floor at the tilt of that lever (tan^2 alpha =
+// c / a from the vertical), e = 1, friction 0, topples, and energy conservation bounds its
+// speed by sqrt(2 g (h - a)) (0.12 m/s); in 1000 steps of 0.8 times the critical step it stays
+// below that (measured 0.075 m/s), at 1.2 times (0.69 of the translational step, which the
+// check passes) it exceeds twice that (0.30 m/s).
+TEST(Limits, AContactTurningAnElongatedParticleHasTheStifferCriticalStep) {
+  const double a = 1e-3, c = 3e-3, rho = 700.0, k_n = 1000.0;
+  const double m = rho * 4.0 / 3.0 * M_PI * a * a * c, I = m * (a * a + c * c) / 5.0;
+  const double w = 1.0 / m + (c - a) * (c - a) / I;
+  const double wall_critical = 2.0 / std::sqrt(k_n * w);
+  const double pair_critical = 2.0 / std::sqrt(2.0 * k_n * w);
+  DemCase spheroid = one_type_case(ShapeParams{a, a, c, 2.0, 2.0}, rho, 1, 1e-5);
+  spheroid.walls.push_back(Wall{});
+  spheroid.walls.back().name = "floor";
+  const std::vector<LimitReport> limits = dem_limits(spheroid);
+  const LimitReport* pp =
+      find(limits, "dem.dt against the critical step of a particle-particle contact turning");
+  const LimitReport* pw =
+      find(limits, "dem.dt against the critical step of a particle-wall contact turning");
+  ASSERT_NE(pp, nullptr);
+  ASSERT_NE(pw, nullptr);
+  EXPECT_TRUE(pw->hard);
+  EXPECT_NEAR(pw->limit, wall_critical, 1e-6 * wall_critical);
+  EXPECT_NEAR(pp->limit, pair_critical, 1e-6 * pair_critical);
+  const LimitReport* translational = find(limits, "dem.dt against the critical step (particle-wall");
+  ASSERT_NE(translational, nullptr);
+  EXPECT_NEAR(translational->limit, 2.0 * std::sqrt(m / k_n), 1e-9 * translational->limit);
+  std::printf("  critical steps: translation %.4g s, turning at the lever arm %.4g s (%.3f of it)\n",
+              translational->limit, pw->limit, pw->limit / translational->limit);
+
+  DemCase sphere = one_type_case(ShapeParams{a, a, a, 2.0, 2.0}, rho, 1, 1e-5);
+  EXPECT_EQ(find(dem_limits(sphere), "dem.dt against the critical step of a particle-particle contact turning"),
+            nullptr);
+
+  const double tilt = std::atan(std::sqrt(c / a));
+  double bound = 0.0;
+  const double stable = toppling_speed(0.8 * wall_critical, tilt, &bound);
+  const double unstable = toppling_speed(1.2 * wall_critical, tilt, &bound);
+  std::printf("  toppling from the largest lever's tilt, largest speed: %.3g m/s at 0.8 x the "
+              "critical step, %.3g m/s at 1.2 x (the fall gives %.3g m/s at most)\n",
+              stable, unstable, bound);
+  EXPECT_LT(1.2 * wall_critical, translational->limit);
+  EXPECT_LT(stable, bound);
+  EXPECT_GT(unstable, 2.0 * bound);
+}
+
 /// The box grid [0, 12 mm]^3 of 3 x 3 x 3 cubes of 4 mm as the DEM sees it.
 FluidMesh box_grid() {
   FluidMesh m;
