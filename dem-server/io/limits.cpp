@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "common/gas_properties.hpp"
 #include "coupling/drag.hpp"
@@ -34,6 +35,24 @@ std::optional<Vec3> vector_at(const toml::table& root, const std::string& path) 
     v[k] = *x;
   }
   return v;
+}
+
+// A limit on dem.dt: an upper one on the step itself (s; hard: the explicit integration of a
+// contact is unstable at or above it) or a lower one on the steps per contact (advice).
+enum class DtBound { CriticalStep, StepsPerContact };
+LimitReport dt_limit(DtBound bound, std::string name, double value, double limit,
+                     std::string advice) {
+  const bool critical = bound == DtBound::CriticalStep;
+  LimitReport r;
+  r.name = std::move(name);
+  r.key = "dem.dt";
+  r.value = value;
+  r.limit = limit;
+  r.unit = critical ? "s" : "-";
+  r.hard = critical;
+  r.violated = critical ? value >= limit : value < limit;
+  r.advice = std::move(advice);
+  return r;
 }
 
 // The largest (s x n)^T I^-1 (s x n) over the surface, 1/(kg m^2) x m^2 = 1/kg: how much a
@@ -521,31 +540,18 @@ std::vector<LimitReport> dem_limits(const DemCase& c) {
     // Undamped stability limit of velocity Verlet for a linear spring: dt < 2 / omega0.
     const double critical = 2.0 / omega0;
     const double contact_time = M_PI / (omega0 * std::sqrt(std::max(1e-12, 1.0 - zeta * zeta)));
-    LimitReport stab;
-    stab.name = fmt::format("dem.dt against the critical step ({}, lightest particle '{}'{})",
-                            p.name, lightest, clumps);
-    stab.key = "dem.dt";
-    stab.value = dt;
-    stab.limit = critical;
-    stab.unit = "s";
-    stab.hard = true;
-    stab.violated = dt >= critical;
-    stab.advice = fmt::format("the explicit integration is unstable above 2 sqrt(m_eff / k_n) = "
-                              "{:.3g} s; reduce dem.dt (to {:.3g} s for 20 steps per contact)",
-                              critical, contact_time / 20.0);
-    out.push_back(stab);
-    LimitReport steps;
-    steps.name = fmt::format("steps per {} contact{}", p.name, clumps);
-    steps.key = "dem.dt";
-    steps.value = contact_time / dt;
-    steps.limit = 10.0;
-    steps.unit = "-";
-    steps.hard = false;
-    steps.violated = steps.value < steps.limit;
-    steps.advice = fmt::format(
-        "contact time {:.3g} s; below about 10 steps per contact the restitution and the "
-        "contact forces lose accuracy (20 steps keep e within 2 %)", contact_time);
-    out.push_back(steps);
+    out.push_back(dt_limit(DtBound::CriticalStep,
+        fmt::format("dem.dt against the critical step ({}, lightest particle '{}'{})", p.name,
+                    lightest, clumps),
+        dt, critical,
+        fmt::format("the explicit integration is unstable above 2 sqrt(m_eff / k_n) = {:.3g} s; "
+                    "reduce dem.dt (to {:.3g} s for 20 steps per contact)",
+                    critical, contact_time / 20.0)));
+    out.push_back(dt_limit(DtBound::StepsPerContact,
+        fmt::format("steps per {} contact{}", p.name, clumps), contact_time / dt, 10.0,
+        fmt::format("contact time {:.3g} s; below about 10 steps per contact the restitution and "
+                    "the contact forces lose accuracy (20 steps keep e within 2 %)",
+                    contact_time)));
   }
   // The same contacts where they turn the particle (an elongated particle touched at its end):
   // the stiffest mode of a contact is k_n over 1 / (1/m + lever compliance) per particle, and
@@ -572,39 +578,24 @@ std::vector<LimitReport> dem_limits(const DemCase& c) {
       const double omega = std::sqrt(springs * p.law->k_n * w);
       const double critical = 2.0 / omega;
       const double contact_time = M_PI / omega;
-      LimitReport stab;
-      stab.name = fmt::format("dem.dt against the critical step of a {} contact turning '{}' "
-                              "at its lever arm", p.name, turned);
-      stab.key = "dem.dt";
-      stab.value = dt;
-      stab.limit = critical;
-      stab.unit = "s";
-      stab.hard = true;
-      stab.violated = dt >= critical;
-      stab.advice = fmt::format(
-          "a contact at the end of an elongated particle turns it: the effective mass is {:.3g} "
-          "of the particle's ({} for this pairing), and the explicit integration is unstable "
-          "above 2 / omega = {:.3g} s; reduce dem.dt (to {:.3g} s for 10 steps per contact)",
-          w_trans / w_max, p.name == std::string("particle-wall") ? "one particle" : "two",
-          critical, contact_time / 10.0);
-      out.push_back(stab);
-      LimitReport steps;
-      steps.name = fmt::format("steps per {} contact turning '{}' at its lever arm", p.name, turned);
-      steps.key = "dem.dt";
-      steps.value = contact_time / dt;
-      steps.limit = 6.0;
-      steps.unit = "-";
-      steps.hard = false;
-      steps.violated = steps.value < steps.limit;
+      out.push_back(dt_limit(DtBound::CriticalStep,
+          fmt::format("dem.dt against the critical step of a {} contact turning '{}' at its "
+                      "lever arm", p.name, turned),
+          dt, critical,
+          fmt::format("a contact at the end of an elongated particle turns it, and moves as if "
+                      "the particle's mass were {:.3g} of what it is; the explicit integration "
+                      "is unstable above 2 / omega = {:.3g} s; reduce dem.dt (to {:.3g} s for 10 "
+                      "steps per contact)", w_trans / w_max, critical, contact_time / 10.0)));
       // The limit lies between what the poured fluidized bed showed at its two steps: 4.2
       // (dt = 4e-5 s, pellets resting on pellets kept rocking at six steps per period) and 8.5
       // (2e-5 s, the same damped within 2 ms).
-      steps.advice = fmt::format(
-          "contact time {:.3g} s in the mode where the contact turns the particle; at 4.2 steps "
-          "per contact pellets resting on others in a poured bed kept rocking at six steps per "
-          "period and the bed did not settle, at 8.5 they came to rest (docs/stability.md)",
-          contact_time);
-      out.push_back(steps);
+      out.push_back(dt_limit(DtBound::StepsPerContact,
+          fmt::format("steps per {} contact turning '{}' at its lever arm", p.name, turned),
+          contact_time / dt, 6.0,
+          fmt::format("contact time {:.3g} s in the mode where the contact turns the particle; "
+                      "at 4.2 steps per contact pellets resting on others in a poured bed kept "
+                      "rocking at six steps per period and the bed did not settle, at 8.5 they "
+                      "came to rest (docs/stability.md)", contact_time)));
     }
   }
   return out;

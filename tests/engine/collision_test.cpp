@@ -165,6 +165,18 @@ TEST(Collision, DroppedCylinderEndsLyingOnItsSide) {
   EXPECT_NEAR(eng.particles().x[0].z(), 1e-3, 2e-5);  // resting on its radius
 }
 
+
+// The floor z = 0 under gravity, dt = 2e-5 s, the contact law l for particle and wall, no
+// particle yet (the pin's type); in `rest` the floor's compression under the pin's weight.
+Engine pin_on_the_floor(const ContactLaw& l, double* rest) {
+  SceneSpec spec;
+  spec.walls = {plane(Vec3::Zero(), Vec3::UnitZ())};
+  spec.settings = settings(2e-5, Vec3(0, 0, -9.81), l, l, Vec3(-0.05, -0.05, 0),
+                           Vec3(0.05, 0.05, 0.05));
+  *rest = spec.materials[0].density * Shape(pin()).volume() * 9.81 / l.k_n;
+  return make_engine(spec);
+}
+
 // Scenario: a pin lying on its side on the floor under gravity, e = 1 and no friction, at the
 // height where its weight rests on the spring, set rocking about the horizontal axis across it
 // (the force law's k_n = 7000 N/m, dt = 2e-5 s: about 50 steps per rocking period). With e = 1
@@ -177,14 +189,9 @@ TEST(Collision, DroppedCylinderEndsLyingOnItsSide) {
 // one step as the pin rocks through level, and the pin gained energy at each switch.
 TEST(Collision, APinRockingOnTheFloorKeepsItsEnergy) {
   for (const double spin : {0.2, 2.0}) {
-    SceneSpec spec;
     const ContactLaw l = law(7000.0, 2000.0, 1.0, 0.0);
-    spec.walls = {plane(Vec3::Zero(), Vec3::UnitZ())};
-    spec.settings = settings(2e-5, Vec3(0, 0, -9.81), l, l, Vec3(-0.05, -0.05, 0),
-                             Vec3(0.05, 0.05, 0.05));
-    Engine eng = make_engine(spec);
-    const double m = spec.materials[0].density * Shape(pin()).volume();
-    const double rest = m * 9.81 / l.k_n;  // the spring's compression under the weight
+    double rest = 0.0;  // the spring's compression under the weight
+    Engine eng = pin_on_the_floor(l, &rest);
     eng.add_particle(0, Vec3(0, 0, 1e-3 - rest), axis_to(Vec3::UnitX()), Vec3::Zero(),
                      Vec3(0, spin, 0), 300.0);
     const double e_rock = eng.kinetic_energy();
@@ -211,15 +218,10 @@ TEST(Collision, APinRockingOnTheFloorKeepsItsEnergy) {
 // tangential dashpot spread over the face (WallPatch::twist) brakes it. The spin must fall below
 // 1 % of its start within 0.1 s (its e-folding time is about 10 ms), and the pin stay upright.
 TEST(Collision, APinSpinningOnItsEndIsBrakedByTheFloor) {
-  SceneSpec spec;
-  const ContactLaw l = law(7000.0, 2000.0, 0.9, 0.3);
-  spec.walls = {plane(Vec3::Zero(), Vec3::UnitZ())};
-  spec.settings = settings(2e-5, Vec3(0, 0, -9.81), l, l, Vec3(-0.05, -0.05, 0),
-                           Vec3(0.05, 0.05, 0.05));
-  Engine eng = make_engine(spec);
-  const double m = spec.materials[0].density * Shape(pin()).volume();
-  eng.add_particle(0, Vec3(0, 0, 3e-3 - m * 9.81 / l.k_n), Quat::Identity(), Vec3::Zero(),
-                   Vec3(0, 0, 10.0), 300.0);
+  double rest = 0.0;
+  Engine eng = pin_on_the_floor(law(7000.0, 2000.0, 0.9, 0.3), &rest);
+  eng.add_particle(0, Vec3(0, 0, 3e-3 - rest), Quat::Identity(), Vec3::Zero(), Vec3(0, 0, 10.0),
+                   300.0);
   for (int s = 0; s < 5000; ++s) eng.step();
   const Vec3 omega = eng.particles().omega[0];
   std::printf("  spin after 0.1 s: %.3g rad/s\n", omega.z());
