@@ -84,7 +84,10 @@ struct PatchSums {
 // from one energy, k_n / 2 x (mean of depth^2), so a flat rocking on the wall does no net work
 // over a cycle (the deepest point's depth at the resultant would: tests/dem/wall_contact_test);
 // and the normal dashpot, c_n over the wet area, adds the torque -c_n J omega, which damps the
-// rocking (J: the wet area's mean of (s x n)(s x n)^T, s from the resultant).
+// rocking (J: the wet area's mean of (s x n)(s x n)^T, s from the resultant), and the tangential
+// one, c_t over it, the torque -c_t (tr C - n^T C n) (omega . n) n against a spin about the
+// normal, which the single point at the face's centre does not resist (C: the wet area's second
+// moment about the resultant; WallPatch, applied in Engine::wall_contact).
 //
 // The patch is spanned by four material points: the support points in four directions tilted
 // by kTilt from the flat's own normal towards the diagonals of a frame fixed in the particle,
