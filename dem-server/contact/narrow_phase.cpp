@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "contact/midway_newton.hpp"
 #include "contact/minimax_fallback.hpp"
@@ -159,6 +160,67 @@ bool common_normal(const PairPotential& P, const Vec3& n0, double length, int ma
   return false;
 }
 
+// The tolerances a held contact keeps: the solver's own (m, rad).
+struct HoldTolerances {
+  double overlap, normal;
+};
+
+// Keeps a touching contact for the steps that may hold it (HeldContact): its point and normal
+// (A's frame) in both bodies, its overlap, and how far its two material points may move past
+// each other while the held contact stays within the solver's tolerances (docs/contact.md,
+// "Held contacts"). kappa: the largest curvature of the contact (the two surfaces' added, 1/m;
+// <= 0: not holdable). Sliding by s turns the true normal by kappa s, which the held one
+// (turned with the bodies only) misses: s <= normal / kappa. A common normal's overlap
+// (stationary in the normal) errs by kappa s^2 / 2 at most: s^2 <= 2 overlap / kappa, and
+// follows the approach exactly. A midway point's overlap (midway = true), measured along the
+// normal through a point that moves across it as the pair approaches, errs by about
+// 1.4 depth kappa per metre of slip or approach (measured in
+// NarrowPhase.AHeldContactAgreesWithASolveWhileThePairBarelyMoves): both <= overlap /
+// (2 depth kappa).
+void keep(const PairPotential& P, const Vec3& point, const Vec3& n, double overlap, double kappa,
+          bool midway, const HoldTolerances& t, HeldContact& h) {
+  h.point_a = point;
+  h.point_b = P.to_b(point);
+  h.normal_a = n;
+  h.normal_b = P.rot.transpose() * n;
+  h.overlap = overlap;
+  h.steps = 0;
+  if (!(kappa > 0.0)) {
+    h.slip2 = 0.0;
+    return;
+  }
+  h.slip2 = std::min(2.0 * t.overlap / kappa, (t.normal / kappa) * (t.normal / kappa));
+  h.approach2 = std::numeric_limits<double>::max();
+  if (midway) {
+    const double s = t.overlap / (2.0 * overlap * kappa);
+    h.slip2 = std::min(h.slip2, s * s);
+    h.approach2 = s * s;
+  }
+}
+
+// The held contact in the pair's present pose, where it may be taken (docs/contact.md, "Held
+// contacts"): the two bodies' copies of the normal within hold_tilt of each other, the slip of
+// A's material point past B's within the curvature's bound, and still overlapping. The overlap
+// changes by the approach of the two points along the normal (the gap's first variation), the
+// normal is the bisector of the two copies, the point midway between the two.
+bool take_held(const PairPotential& P, const Pose& pa, double tilt, HeldContact& h,
+               ContactPoint& out) {
+  const Vec3 nb = P.rot * h.normal_b;
+  if ((h.normal_a - nb).squaredNorm() > tilt * tilt) return false;
+  const Vec3 pb = P.pos + P.rot * h.point_b;
+  const Vec3 n = (h.normal_a + nb).normalized();
+  const Vec3 d = h.point_a - pb;
+  const double approach = n.dot(d);
+  if (approach * approach > h.approach2 || (d - approach * n).squaredNorm() > h.slip2) return false;
+  const double overlap = h.overlap + approach;
+  if (!(overlap > 0.0)) return false;
+  ++h.steps;
+  out.normal = pa.rotation * n;
+  out.overlap = overlap;
+  out.point = pa.position + pa.rotation * (0.5 * (h.point_a + pb));
+  return true;
+}
+
 // Writes the contact from the midway point x (A's frame) with its evaluation e and returns the
 // status (touching: x is inside both). H (may be null): Hessians near x, for the ray casts and
 // to weigh the warm start.
@@ -177,8 +239,10 @@ bool common_normal(const PairPotential& P, const Vec3& n0, double length, int ma
 // docs/contact.md, "Overlap".
 ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, double mu, double kappa,
                      const PairEval& e, const PairHessians* H, bool touching, double length,
-                     double ray_tol, WarmStart& warm, ContactPoint& out) {
+                     double ray_tol, const HoldTolerances& hold, WarmStart& warm,
+                     ContactPoint& out) {
   const Vec3 n = contact_normal(e, P.pos);
+  warm.hold.slip2 = 0.0;
   warm.kappa = kappa;
   warm.x_body_a = x;
   warm.x_body_b = P.to_b(x);
@@ -216,8 +280,14 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
   // solver's acceptance test takes it), for the next step's warm start: the solver itself
   // takes it only where its test needs it.
   const double m2 = mu * mu;
-  warm.kappa = curvatures(TangentForm{fa.m11 + m2 * fb.m11, fa.m12 + m2 * fb.m12,
-                                      fa.m22 + m2 * fb.m22}, e.na).smallest;
+  const Curvatures km = curvatures(TangentForm{fa.m11 + m2 * fb.m11, fa.m12 + m2 * fb.m12,
+                                               fa.m22 + m2 * fb.m22}, e.na);
+  warm.kappa = km.smallest;
+  // The slip a held contact may take (docs/contact.md, "Held contacts"); flat (the point not
+  // unique: the conditions' smallest curvature below the flatness bound): never held. Both
+  // surfaces curved: held (the point is the common normal's, unique however flat M is).
+  const double kappa_max = 2.0 * km.mean - km.smallest;
+  const bool unique = km.smallest * length >= kFlatCurvature;
   // A contact point moves with the more sharply curved surface: for two spheres it follows B
   // by r_A / (r_A + r_B) = kappa_B / (kappa_A + kappa_B) when B slides on A.
   if (ka.mean + kb.mean > 0.0) {
@@ -258,11 +328,13 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
     Vec3 n_star, s_a, s_b;
     double D = 0.0;
     if (common_normal(P, n, length, 4, n_star, s_a, s_b, D) && D > 0.0) {
+      const Vec3 point = 0.5 * (s_a + s_b);
       out.normal = pa.rotation * n_star;
       out.overlap = D;
-      out.point = pa.position + pa.rotation * (0.5 * (s_a + s_b));
+      out.point = pa.position + pa.rotation * point;
       warm.n_body_a = n_star;
       warm.normal_valid = true;
+      keep(P, point, n_star, D, kappa_max, false, hold, warm.hold);
       return ContactStatus::Touching;
     }
   }
@@ -278,13 +350,15 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
     point = x + (0.5 * (ta - tb)) * n;
   }
   out.point = pa.position + pa.rotation * point;
+  keep(P, point, n, out.overlap, unique ? kappa_max : 0.0, true, hold, warm.hold);
   return ContactStatus::Touching;
 }
 
 ContactStatus finish(const PairPotential& P, const Pose& pa, const MidwayResult& res, bool touching,
-                     double length, double ray_tol, WarmStart& warm, ContactPoint& out) {
+                     double length, double ray_tol, const HoldTolerances& hold, WarmStart& warm,
+                     ContactPoint& out) {
   return finish(P, pa, res.x, res.mu, res.kappa, res.at, res.hessians ? &res.hess : nullptr,
-                touching, length, ray_tol, warm, out);
+                touching, length, ray_tol, hold, warm, out);
 }
 
 ContactStatus sphere_pair(const Shape& A, const Pose& pa, const Shape& B, const Pose& pb,
@@ -317,6 +391,16 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
   const double length = std::min({sa.a, sa.b, sa.c, sb.a, sb.b, sb.c});
   const MidwayOptions mo = midway_options(opt, length, contact_extent(A, B));
   const double ray_tol = opt.ray_tolerance * length;
+  const HoldTolerances hold_tol{opt.overlap_tolerance * length, opt.tolerance};
+
+  // A contact held from the last solve (docs/contact.md, "Held contacts").
+  if (warm.hold.slip2 > 0.0 && opt.hold_steps > 0 &&
+      warm.hold.steps < static_cast<std::uint32_t>(opt.hold_steps) &&
+      take_held(P, pa, opt.hold_tilt, warm.hold, out)) {
+    ++stats.held;
+    ++stats.touching;
+    return ContactStatus::Touching;
+  }
 
   // A persisting contact: the common normal from the last one (two unknowns instead of the
   // midway point's four). D(n) < 0 for any n proves the pair apart (a separating axis).
@@ -326,13 +410,20 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
     if (common_normal(P, warm.n_body_a, length, 3, n, s_a, s_b, D)) {
       ++stats.common_normal_warm;
       warm.n_body_a = n;
+      const Vec3 point = 0.5 * (s_a + s_b);
       out.normal = pa.rotation * n;
       out.overlap = D;
-      out.point = pa.position + pa.rotation * (0.5 * (s_a + s_b));
+      out.point = pa.position + pa.rotation * point;
       if (D > 0.0) {
         ++stats.touching;
+        // Curved on both sides: held with the bounds of the solve that found it.
+        const double slip2 = warm.hold.slip2, approach2 = warm.hold.approach2;
+        keep(P, point, n, D, -1.0, false, hold_tol, warm.hold);
+        warm.hold.slip2 = slip2;
+        warm.hold.approach2 = approach2;
         return ContactStatus::Touching;
       }
+      warm.hold.slip2 = 0.0;
       return ContactStatus::Separated;
     }
     warm.normal_valid = false;
@@ -362,7 +453,7 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
   if (ok) {
     const bool touching = std::max(res.at.ga, res.at.gb) < 0.0;
     if (touching) ++stats.touching;
-    const ContactStatus st = finish(P, pa, res, touching, length, ray_tol, warm, out);
+    const ContactStatus st = finish(P, pa, res, touching, length, ray_tol, hold_tol, warm, out);
     // Flat by the curvature finish() took at the contact (the solver takes its own only where
     // its acceptance test needs it).
     if (touching ? warm.kappa * length < kFlatCurvature : res.flat) ++stats.flat;
@@ -392,7 +483,7 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
     ++stats.failures;
     ContactPoint probe;
     WarmStart scratch;
-    finish(P, pa, mm.x, 1.0, -1.0, e, nullptr, false, length, ray_tol, scratch, probe);
+    finish(P, pa, mm.x, 1.0, -1.0, e, nullptr, false, length, ray_tol, hold_tol, scratch, probe);
     touching = probe.overlap > 0.0;
   }
   if (touching) {
@@ -405,9 +496,10 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
   if (solve_midway(P, mm.x, mu_f, -1.0, length, mo, res) && normals_oppose(res.at) &&
       ((std::max(res.at.ga, res.at.gb) < 0.0) == touching)) {
     stats.iterations += static_cast<std::uint64_t>(res.iterations);
-    return finish(P, pa, res, touching, length, ray_tol, warm, out);
+    return finish(P, pa, res, touching, length, ray_tol, hold_tol, warm, out);
   }
-  return finish(P, pa, mm.x, mu_f, -1.0, e, nullptr, touching, length, ray_tol, warm, out);
+  return finish(P, pa, mm.x, mu_f, -1.0, e, nullptr, touching, length, ray_tol, hold_tol, warm,
+                out);
 }
 
 }  // namespace bedsim::dem

@@ -20,6 +20,27 @@
 
 namespace bedsim::dem {
 
+/// A touching contact whose point is unique (both surfaces curved there, or a midway point
+/// whose conditions curve in every tangential direction: not a flat on a flat), kept in both
+/// bodies so that the next steps can take it without a solve while the pair has barely moved
+/// relative to itself: the gap's first variation (docs/contact.md, "Held contacts").
+struct HeldContact {
+  Vec3 point_a = Vec3::Zero();    ///< the contact point at the last solve, A's body frame, m
+  Vec3 point_b = Vec3::Zero();    ///< the same point in B's body frame, m
+  Vec3 normal_a = Vec3::UnitZ();  ///< the normal at the last solve, A's body frame
+  Vec3 normal_b = Vec3::UnitZ();  ///< the same normal in B's body frame
+  double overlap = 0.0;           ///< at the last solve, m
+  /// The largest slip^2 (m^2) of A's material point past B's in the tangent plane for which
+  /// the overlap's second-order change, curvature x slip^2 / 2, stays below the solver's own
+  /// overlap tolerance; 0: not holdable (flat, apart, or never solved).
+  double slip2 = 0.0;
+  /// The largest approach^2 (m^2) of the two points along the normal (a midway point's
+  /// overlap follows the approach to first order only; a common normal's exactly).
+  double approach2 = 0.0;
+  std::uint32_t steps = 0;  ///< steps taken without a solve since the last one
+  std::uint32_t pad = 0;    // explicit, so that checkpoints hold no uninitialised bytes
+};
+
 /// What the engine stores per persisting contact between two steps.
 struct WarmStart {
   Vec3 x_body_a = Vec3::Zero();  ///< last midway point, A's body frame, m
@@ -37,6 +58,8 @@ struct WarmStart {
   /// then re-solves only the two-dimensional common-normal problem from it.
   Vec3 n_body_a = Vec3::UnitZ();
   bool normal_valid = false;
+  /// The last contact, for the steps that hold it instead of solving.
+  HeldContact hold;
 };
 
 /// Tolerances of the narrow phase (docs/contact.md, "Tolerances"). L is the smallest
@@ -58,6 +81,14 @@ struct NarrowPhaseOptions {
   int fallback_iterations = 3000;     ///< ellipsoid-method iterations
   double fallback_tolerance = 1e-12;  ///< bracket on min max(G_A, G_B), in units of L
   bool analytic_spheres = true;       ///< sphere pairs by the closed form (false: general solver)
+  /// Held contacts (docs/contact.md): a touching contact with a unique point is taken from the
+  /// last solve, moved with the two bodies and its overlap changed by the normal approach of
+  /// its two material points, for at most this many steps (0: solve at every step) ...
+  int hold_steps = 16;
+  /// ... while the two bodies' copies of the normal differ by at most this angle (rad; the
+  /// solver accepts normals that mismatch by `tolerance`) and the points' tangential slip is
+  /// below the curvature's bound (HeldContact::slip2).
+  double hold_tilt = 1e-6;
 };
 
 /// Counters, per thread; all counts are of particle_particle calls unless stated.
@@ -76,6 +107,7 @@ struct NarrowPhaseStats {
   std::uint64_t common_normal_warm = 0;   ///< persisting contacts solved from the last normal
   std::uint64_t common_normal = 0;        ///< midway results refined to the common normal
   std::uint64_t fallback_iterations = 0;  ///< ellipsoid-method iterations
+  std::uint64_t held = 0;                 ///< touching contacts taken from the last solve (no solve)
 
   void add(const NarrowPhaseStats& o) {
     calls += o.calls;
@@ -92,6 +124,7 @@ struct NarrowPhaseStats {
     common_normal_warm += o.common_normal_warm;
     common_normal += o.common_normal;
     fallback_iterations += o.fallback_iterations;
+    held += o.held;
   }
 };
 

@@ -76,6 +76,13 @@ const std::vector<KeySpec>& dem_keys() {
       {"dem.contact_overlap_tolerance", "number", "-", "1e-8",
        "Contact solver: ... and the overlap error it predicts is below this times L (the smallest "
        "semi-axis of the pair)"},
+      {"dem.contact_hold_steps", "integer", "steps", "16",
+       "Held contacts: a touching contact with a unique point is taken from the last solve for at "
+       "most this many steps while the pair has barely moved relative to itself (0: solve at every "
+       "step; docs/contact.md, Held contacts)"},
+      {"dem.contact_hold_tilt", "number", "rad", "1e-6",
+       "Held contacts: ... while the two bodies' copies of the contact normal differ by at most "
+       "this angle"},
       {"dem.domain_lo", "vector3", "m", "required", "Lower corner of the DEM domain (grid box; outside = escaped)"},
       {"dem.domain_hi", "vector3", "m", "required", "Upper corner of the DEM domain"},
       {"dem.particle_particle", "table", "-", "required", "Particle-particle contact law"},
@@ -249,6 +256,13 @@ DemCase read_dem_case(const toml::table& root, const std::string& file,
   s.narrow_phase.overlap_tolerance = dem.in_range(
       "contact_overlap_tolerance",
       dem.number("contact_overlap_tolerance", s.narrow_phase.overlap_tolerance), 1e-16, 1e-2);
+  const std::int64_t hold_steps = dem.integer("contact_hold_steps", s.narrow_phase.hold_steps);
+  if (hold_steps < 0 || hold_steps > 1000000) {
+    dem.fail("contact_hold_steps", "expected 0 (solve every step) or a number of steps up to 1e6");
+  }
+  s.narrow_phase.hold_steps = static_cast<int>(hold_steps);
+  s.narrow_phase.hold_tilt = dem.in_range(
+      "contact_hold_tilt", dem.number("contact_hold_tilt", s.narrow_phase.hold_tilt), 0.0, 1e-2);
   s.domain_lo = vec(dem.vector3("domain_lo"));
   s.domain_hi = vec(dem.vector3("domain_hi"));
   for (int d = 0; d < 3; ++d) {

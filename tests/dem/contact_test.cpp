@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "contact/midway_newton.hpp"
 #include "contact/narrow_phase.hpp"
 #include "contact/obb.hpp"
 #include "test_geometry.hpp"
@@ -288,6 +289,128 @@ TEST(NarrowPhase, WarmStartFollowsAPersistingContact) {
   EXPECT_EQ(total.fallback, 0u);
   std::printf("persisting contact: %.2f Newton iterations per warm step\n",
               static_cast<double>(total.iterations) / touching);
+}
+
+TEST(NarrowPhase, AHeldContactAgreesWithASolveWhileThePairBarelyMoves) {
+  // Held contacts (docs/contact.md): 200 random touching poses of the paper's cylinders, 100
+  // pins lying across each other and the known configurations, each then moved 16 steps by
+  // small random rigid motions of B (per step: a turn of 5e-8 rad about the contact, a slip of
+  // a twentieth of the hold's bound, an approach of a twentieth of its bound, at most 2e-9 m).
+  // Where the contact is held (no solve), it must agree with a cold solve of the same pose:
+  // the overlap to the solver's own tolerance (kOverlapTol: 2e-11 m), the normal to the tilt
+  // bound plus the solver's tolerance, the point to twice the slip bound plus the tilt over the
+  // flatness bound's curvature. Flat-on-flat contacts (the point not unique) are never held; a
+  // pose turned past the tilt bound, slid past the slip bound or brought closer than the
+  // approach bound from the pose the contact was kept in is solved. (With steps of a sixth of
+  // the bounds instead, the worst overlap difference was 2.8e-12 m.)
+  const Shape cyl(kCylinder);
+  const NarrowPhaseOptions opt;
+  const double L = kCylinder.a;
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> N(0.0, 1.0);
+  std::vector<std::pair<Pose, Pose>> pairs;
+  for (const Known& k : known_configurations(1e-5)) pairs.emplace_back(at(Vec3::Zero()), k.b);
+  for (int i = 0; i < 200; ++i) pairs.push_back(kissing_pose(cyl, cyl, 1e-6 + 2e-5 * std::abs(N(rng)), rng));
+  // Pins lying across each other, side on side (the settled beds' commonest contact: each side
+  // straight along its axis, a midway point with ray casts), crossed at 5 to 90 degrees, off
+  // their centres, slightly tilted, overlapping by 1e-7 to 3e-5 m.
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  for (int i = 0; i < 100; ++i) {
+    const Mat3 lying = rotation(Vec3::UnitY(), 0.5 * kPi);
+    const double phi = (5.0 + 85.0 * U(rng)) * kPi / 180.0;
+    const Mat3 Ra = rotation(Vec3(N(rng), N(rng), N(rng)), 0.01 * N(rng)) * lying;
+    const Mat3 Rb = rotation(Vec3(N(rng), N(rng), N(rng)), 0.01 * N(rng)) *
+                    rotation(Vec3::UnitZ(), phi) * lying;
+    const double d = std::pow(10.0, -7.0 + 2.5 * U(rng));
+    // Crossing off both centres, then lowered onto A along z until the overlap is d (the
+    // cold solver's overlap, or minus its gap, two corrections).
+    Vec3 xb = (kCylinder.c * (U(rng) - 0.5)) * (Ra * Vec3::UnitZ()) +
+              (kCylinder.c * (U(rng) - 0.5)) * (Rb * Vec3::UnitZ()) + Vec3(0.0, 0.0, 2.0 * kCylinder.a);
+    for (int k = 0; k < 3; ++k) xb.z() -= d - solve(cyl, at(Vec3::Zero(), Ra), cyl, at(xb, Rb)).cp.overlap;
+    pairs.emplace_back(at(Vec3::Zero(), Ra), at(xb, Rb));
+  }
+  int holdable = 0, flat = 0, evaluations = 0, midway = 0;
+  std::uint64_t held = 0;
+  double worst_overlap = 0.0;
+  for (const auto& [pa, pb0] : pairs) {
+    WarmStart warm;
+    NarrowPhaseStats st;
+    ContactPoint cp;
+    ASSERT_EQ(particle_particle(cyl, pa, cyl, pb0, warm, cp, st, opt), ContactStatus::Touching);
+    if (warm.hold.slip2 == 0.0) {
+      // Not holdable: the same pose again is solved, not held.
+      ++flat;
+      particle_particle(cyl, pa, cyl, pb0, warm, cp, st, opt);
+      EXPECT_EQ(st.held, 0u);
+      continue;
+    }
+    ++holdable;
+    if (!warm.normal_valid) ++midway;
+    const double slip = std::sqrt(warm.hold.slip2);
+    const double approach = std::min(2e-9, std::sqrt(warm.hold.approach2) / 20.0);
+    const WarmStart start = warm;
+    Pose pb = pb0;
+    for (int step = 0; step < 16; ++step) {
+      const Vec3 axis(N(rng), N(rng), N(rng));
+      const Mat3 turn = rotation(axis, 5e-8);
+      const Vec3 tangent = cp.normal.cross(Vec3(N(rng), N(rng), N(rng))).normalized();
+      // B turns about the contact point and slides along the tangent, and approaches.
+      pb.rotation = turn * pb.rotation;
+      pb.position = cp.point + turn * (pb.position - cp.point) + (slip / 20.0) * tangent +
+                    approach * N(rng) * cp.normal;
+      NarrowPhaseStats s;
+      ContactPoint c;
+      const ContactStatus status = particle_particle(cyl, pa, cyl, pb, warm, c, s, opt);
+      const Result ref = solve(cyl, pa, cyl, pb);
+      ++evaluations;
+      if (s.held == 0) continue;
+      ++held;
+      ASSERT_EQ(status, ContactStatus::Touching);
+      ASSERT_EQ(ref.status, ContactStatus::Touching);
+      const double err = std::abs(c.overlap - ref.cp.overlap);
+      worst_overlap = std::max(worst_overlap, err);
+      EXPECT_LT(err, kOverlapTol) << "overlap " << ref.cp.overlap << " at step " << step;
+      EXPECT_LT((c.normal - ref.cp.normal).norm(), opt.hold_tilt + kNormalTol);
+      EXPECT_LT((c.point - ref.cp.point).norm(),
+                2.0 * slip + opt.hold_tilt / (kFlatCurvature / L) + kNormalTol * kCylinder.c);
+    }
+    // Past the bounds: turned by twice the tilt bound, or slid by twice the slip bound, from
+    // the pose the contact was kept in, the next call solves.
+    for (int k = 0; k < 3; ++k) {
+      if (k == 2 && !(warm.hold.approach2 < 1.0)) continue;
+      WarmStart w = start;
+      Pose q = pb0;
+      if (k == 0) {
+        const Mat3 turn = rotation(cp.normal.cross(Vec3(N(rng), N(rng), N(rng))), 2.0 * opt.hold_tilt);
+        q.rotation = turn * q.rotation;
+        q.position = cp.point + turn * (q.position - cp.point);
+      } else if (k == 1) {
+        q.position += 2.0 * slip * cp.normal.cross(Vec3(N(rng), N(rng), N(rng))).normalized();
+      } else {
+        q.position -= 2.0 * std::sqrt(start.hold.approach2) * cp.normal;
+      }
+      NarrowPhaseStats s;
+      ContactPoint c;
+      particle_particle(cyl, pa, cyl, q, w, c, s, opt);
+      EXPECT_EQ(s.held, 0u) << (k == 0 ? "turned" : k == 1 ? "slid" : "approached") << " past the bound";
+    }
+  }
+  std::printf("held contacts: %d of %zu poses holdable (%d flat, %d midway points), %llu of %d "
+              "steps held, worst overlap difference %.3g m\n",
+              holdable, pairs.size(), flat, midway, static_cast<unsigned long long>(held),
+              evaluations, worst_overlap);
+  // The hold must take most steps of the holdable poses (the motion is a tenth of its bounds).
+  EXPECT_GT(held, static_cast<std::uint64_t>(evaluations) / 2);
+  EXPECT_GT(holdable, static_cast<int>(pairs.size()) / 2);
+  EXPECT_GT(midway, 50);
+  // Off: solved at every step.
+  NarrowPhaseOptions off;
+  off.hold_steps = 0;
+  WarmStart w;
+  NarrowPhaseStats s;
+  ContactPoint c;
+  for (int k = 0; k < 3; ++k) particle_particle(cyl, pairs[20].first, cyl, pairs[20].second, w, c, s, off);
+  EXPECT_EQ(s.held, 0u);
 }
 
 TEST(NarrowPhase, FallbackAgreesWithNewton) {
