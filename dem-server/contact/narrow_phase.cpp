@@ -160,39 +160,76 @@ bool common_normal(const PairPotential& P, const Vec3& n0, double length, int ma
   return false;
 }
 
-// The tolerances a held contact keeps: the solver's own (m, rad).
+// The tolerances a held contact keeps: the solver's own (m, rad), and the overlap below which
+// a contact is too close to grazing to hold (m: ten times the solver's resolution there, the
+// potentials' mismatch tolerance x L, within which a pair may come back either way).
 struct HoldTolerances {
-  double overlap, normal;
+  double overlap, normal, grazing;
 };
+
+// The curvatures a held contact's bounds take (1/m): `sum`, the largest of the two level
+// surfaces' through the midway point added (K_A + K_B, M / |grad G_A|); `slide`, the largest of
+// their harmonic combination K_A (K_A + K_B)^-1 K_B, the rate at which the normal turns as the
+// two slide past each other (1 / (r_A + r_B) for two spheres, 0 for two straight sides crossed
+// at right angles: the normal of the crossing does not turn as they slide along their axes).
+struct HoldCurvatures {
+  double sum = 0.0, slide = 0.0;
+};
+
+HoldCurvatures hold_curvatures(const TangentForm& fa, double slope_a, const TangentForm& fb,
+                               double slope_b) {
+  const double ia = 1.0 / slope_a, ib = 1.0 / slope_b;
+  const double a11 = fa.m11 * ia, a12 = fa.m12 * ia, a22 = fa.m22 * ia;
+  const double b11 = fb.m11 * ib, b12 = fb.m12 * ib, b22 = fb.m22 * ib;
+  const double s11 = a11 + b11, s12 = a12 + b12, s22 = a22 + b22;
+  auto largest = [](double m11, double m12, double m22) {
+    const double mean = 0.5 * (m11 + m22), dif = 0.5 * (m11 - m22);
+    return mean + std::sqrt(dif * dif + m12 * m12);
+  };
+  HoldCurvatures k;
+  k.sum = largest(s11, s12, s22);
+  const double det = s11 * s22 - s12 * s12;
+  if (!(det > 0.0)) {
+    k.slide = k.sum;
+    return k;
+  }
+  // A S^-1 B with S^-1 = [s22, -s12; -s12, s11] / det, then its symmetric part.
+  const double c11 = (a11 * s22 - a12 * s12) / det, c12 = (a12 * s11 - a11 * s12) / det;
+  const double c21 = (a12 * s22 - a22 * s12) / det, c22 = (a22 * s11 - a12 * s12) / det;
+  const double x11 = c11 * b11 + c12 * b12, x12 = c11 * b12 + c12 * b22;
+  const double x21 = c21 * b11 + c22 * b12, x22 = c21 * b12 + c22 * b22;
+  k.slide = std::max(0.0, largest(x11, 0.5 * (x12 + x21), x22));
+  return k;
+}
 
 // Keeps a touching contact for the steps that may hold it (HeldContact): its point and normal
 // (A's frame) in both bodies, its overlap, and how far its two material points may move past
 // each other while the held contact stays within the solver's tolerances (docs/contact.md,
-// "Held contacts"). kappa: the largest curvature of the contact (the two surfaces' added, 1/m;
-// <= 0: not holdable). Sliding by s turns the true normal by kappa s, which the held one
-// (turned with the bodies only) misses: s <= normal / kappa. A common normal's overlap
-// (stationary in the normal) errs by kappa s^2 / 2 at most: s^2 <= 2 overlap / kappa, and
-// follows the approach exactly. A midway point's overlap (midway = true), measured along the
-// normal through a point that moves across it as the pair approaches, errs by about
-// 1.4 depth kappa per metre of slip or approach (measured in
+// "Held contacts"); k null: not holdable. Sliding by s turns the true normal by k.slide s,
+// which the held one (turned with the bodies only) misses: s <= normal / k.slide. A common
+// normal's overlap (stationary in the normal) errs by k.slide s^2 / 2 <= k.sum s^2 / 2: s^2 <=
+// 2 overlap / k.sum; it follows the approach exactly. A midway point's overlap (midway = true),
+// measured along the normal through a point that moves across it as the pair approaches,
+// errs by about 1.4 depth k.sum per metre of slip or approach (measured in
 // NarrowPhase.AHeldContactAgreesWithASolveWhileThePairBarelyMoves): both <= overlap /
-// (2 depth kappa).
-void keep(const PairPotential& P, const Vec3& point, const Vec3& n, double overlap, double kappa,
-          bool midway, const HoldTolerances& t, HeldContact& h) {
+// (2 depth k.sum).
+void keep(const PairPotential& P, const Vec3& point, const Vec3& n, double overlap,
+          const HoldCurvatures* k, bool midway, const HoldTolerances& t, HeldContact& h) {
   h.point_a = point;
   h.point_b = P.to_b(point);
   h.normal_a = n;
   h.normal_b = P.rot.transpose() * n;
   h.overlap = overlap;
   h.steps = 0;
-  if (!(kappa > 0.0)) {
+  if (!k || !(k->sum > 0.0) || !(overlap > t.grazing)) {
     h.slip2 = 0.0;
     return;
   }
-  h.slip2 = std::min(2.0 * t.overlap / kappa, (t.normal / kappa) * (t.normal / kappa));
+  h.slip2 = 2.0 * t.overlap / k->sum;
+  if (k->slide > 0.0) h.slip2 = std::min(h.slip2, (t.normal / k->slide) * (t.normal / k->slide));
   h.approach2 = std::numeric_limits<double>::max();
   if (midway) {
-    const double s = t.overlap / (2.0 * overlap * kappa);
+    const double s = t.overlap / (2.0 * overlap * k->sum);
     h.slip2 = std::min(h.slip2, s * s);
     h.approach2 = s * s;
   }
@@ -286,7 +323,7 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
   // The slip a held contact may take (docs/contact.md, "Held contacts"); flat (the point not
   // unique: the conditions' smallest curvature below the flatness bound): never held. Both
   // surfaces curved: held (the point is the common normal's, unique however flat M is).
-  const double kappa_max = 2.0 * km.mean - km.smallest;
+  const HoldCurvatures hk = hold_curvatures(fa, e.na, fb, e.nb);
   const bool unique = km.smallest * length >= kFlatCurvature;
   // A contact point moves with the more sharply curved surface: for two spheres it follows B
   // by r_A / (r_A + r_B) = kappa_B / (kappa_A + kappa_B) when B slides on A.
@@ -334,7 +371,7 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
       out.point = pa.position + pa.rotation * point;
       warm.n_body_a = n_star;
       warm.normal_valid = true;
-      keep(P, point, n_star, D, kappa_max, false, hold, warm.hold);
+      keep(P, point, n_star, D, &hk, false, hold, warm.hold);
       return ContactStatus::Touching;
     }
   }
@@ -350,7 +387,7 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
     point = x + (0.5 * (ta - tb)) * n;
   }
   out.point = pa.position + pa.rotation * point;
-  keep(P, point, n, out.overlap, unique ? kappa_max : 0.0, true, hold, warm.hold);
+  keep(P, point, n, out.overlap, unique ? &hk : nullptr, true, hold, warm.hold);
   return ContactStatus::Touching;
 }
 
@@ -391,7 +428,8 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
   const double length = std::min({sa.a, sa.b, sa.c, sb.a, sb.b, sb.c});
   const MidwayOptions mo = midway_options(opt, length, contact_extent(A, B));
   const double ray_tol = opt.ray_tolerance * length;
-  const HoldTolerances hold_tol{opt.overlap_tolerance * length, opt.tolerance};
+  const HoldTolerances hold_tol{opt.overlap_tolerance * length, opt.tolerance,
+                                10.0 * opt.tolerance * length};
 
   // A contact held from the last solve (docs/contact.md, "Held contacts").
   if (warm.hold.slip2 > 0.0 && opt.hold_steps > 0 &&
@@ -418,8 +456,8 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
         ++stats.touching;
         // Curved on both sides: held with the bounds of the solve that found it.
         const double slip2 = warm.hold.slip2, approach2 = warm.hold.approach2;
-        keep(P, point, n, D, -1.0, false, hold_tol, warm.hold);
-        warm.hold.slip2 = slip2;
+        keep(P, point, n, D, nullptr, false, hold_tol, warm.hold);
+        warm.hold.slip2 = D > hold_tol.grazing ? slip2 : 0.0;
         warm.hold.approach2 = approach2;
         return ContactStatus::Touching;
       }

@@ -85,10 +85,11 @@ struct NarrowPhaseOptions {
   /// last solve, moved with the two bodies and its overlap changed by the normal approach of
   /// its two material points, for at most this many steps (0: solve at every step) ...
   int hold_steps = 16;
-  /// ... while the two bodies' copies of the normal differ by at most this angle (rad; the
-  /// solver accepts normals that mismatch by `tolerance`) and the points' tangential slip is
-  /// below the curvature's bound (HeldContact::slip2).
-  double hold_tilt = 1e-6;
+  /// ... while the two bodies' copies of the normal differ by at most this angle (rad: the
+  /// true normal lies between the two, so the held one, their bisector, is off by at most half
+  /// of it, the solver's `tolerance`) and the points' slip and approach are within the
+  /// curvature's bounds (HeldContact::slip2, approach2).
+  double hold_tilt = 2e-6;
 };
 
 /// Counters, per thread; all counts are of particle_particle calls unless stated.

@@ -80,9 +80,9 @@ const std::vector<KeySpec>& dem_keys() {
        "Held contacts: a touching contact with a unique point is taken from the last solve for at "
        "most this many steps while the pair has barely moved relative to itself (0: solve at every "
        "step; docs/contact.md, Held contacts)"},
-      {"dem.contact_hold_tilt", "number", "rad", "1e-6",
+      {"dem.contact_hold_tilt", "number", "rad", "2e-6",
        "Held contacts: ... while the two bodies' copies of the contact normal differ by at most "
-       "this angle"},
+       "this angle (the held normal, their bisector, is then within half of it of the true one)"},
       {"dem.domain_lo", "vector3", "m", "required", "Lower corner of the DEM domain (grid box; outside = escaped)"},
       {"dem.domain_hi", "vector3", "m", "required", "Upper corner of the DEM domain"},
       {"dem.particle_particle", "table", "-", "required", "Particle-particle contact law"},

@@ -294,12 +294,12 @@ TEST(NarrowPhase, WarmStartFollowsAPersistingContact) {
 TEST(NarrowPhase, AHeldContactAgreesWithASolveWhileThePairBarelyMoves) {
   // Held contacts (docs/contact.md): 200 random touching poses of the paper's cylinders, 100
   // pins lying across each other and the known configurations, each then moved 16 steps by
-  // small random rigid motions of B (per step: a turn of 5e-8 rad about the contact, a slip of
-  // a twentieth of the hold's bound, an approach of a twentieth of its bound, at most 2e-9 m).
-  // Where the contact is held (no solve), it must agree with a cold solve of the same pose:
-  // the overlap to the solver's own tolerance (kOverlapTol: 2e-11 m), the normal to the tilt
-  // bound plus the solver's tolerance, the point to twice the slip bound plus the tilt over the
-  // flatness bound's curvature. Flat-on-flat contacts (the point not unique) are never held; a
+  // small random rigid motions of B (per step: a turn about the contact, a slip and an
+  // approach, each a twentieth of the hold's bound; the approach at most 2e-9 m). Where the
+  // contact is held (no solve), it must agree with a cold solve of the same pose: the overlap
+  // to the solver's own tolerance (kOverlapTol: 2e-11 m), the normal to half the tilt bound
+  // plus the solver's (the slip's share) and kNormalTol (two solves' agreement), the point to
+  // twice the slip bound plus the tilt over the flatness bound's curvature. Flat-on-flat contacts (the point not unique) are never held; a
   // pose turned past the tilt bound, slid past the slip bound or brought closer than the
   // approach bound from the pose the contact was kept in is solved. (With steps of a sixth of
   // the bounds instead, the worst overlap difference was 2.8e-12 m.)
@@ -331,7 +331,7 @@ TEST(NarrowPhase, AHeldContactAgreesWithASolveWhileThePairBarelyMoves) {
   }
   int holdable = 0, flat = 0, evaluations = 0, midway = 0;
   std::uint64_t held = 0;
-  double worst_overlap = 0.0;
+  double worst_overlap = 0.0, worst_normal = 0.0;
   for (const auto& [pa, pb0] : pairs) {
     WarmStart warm;
     NarrowPhaseStats st;
@@ -352,7 +352,7 @@ TEST(NarrowPhase, AHeldContactAgreesWithASolveWhileThePairBarelyMoves) {
     Pose pb = pb0;
     for (int step = 0; step < 16; ++step) {
       const Vec3 axis(N(rng), N(rng), N(rng));
-      const Mat3 turn = rotation(axis, 5e-8);
+      const Mat3 turn = rotation(axis, opt.hold_tilt / 20.0);
       const Vec3 tangent = cp.normal.cross(Vec3(N(rng), N(rng), N(rng))).normalized();
       // B turns about the contact point and slides along the tangent, and approaches.
       pb.rotation = turn * pb.rotation;
@@ -370,7 +370,8 @@ TEST(NarrowPhase, AHeldContactAgreesWithASolveWhileThePairBarelyMoves) {
       const double err = std::abs(c.overlap - ref.cp.overlap);
       worst_overlap = std::max(worst_overlap, err);
       EXPECT_LT(err, kOverlapTol) << "overlap " << ref.cp.overlap << " at step " << step;
-      EXPECT_LT((c.normal - ref.cp.normal).norm(), opt.hold_tilt + kNormalTol);
+      worst_normal = std::max(worst_normal, (c.normal - ref.cp.normal).norm());
+      EXPECT_LT((c.normal - ref.cp.normal).norm(), 0.5 * opt.hold_tilt + opt.tolerance + kNormalTol);
       EXPECT_LT((c.point - ref.cp.point).norm(),
                 2.0 * slip + opt.hold_tilt / (kFlatCurvature / L) + kNormalTol * kCylinder.c);
     }
@@ -396,9 +397,9 @@ TEST(NarrowPhase, AHeldContactAgreesWithASolveWhileThePairBarelyMoves) {
     }
   }
   std::printf("held contacts: %d of %zu poses holdable (%d flat, %d midway points), %llu of %d "
-              "steps held, worst overlap difference %.3g m\n",
+              "steps held, worst overlap difference %.3g m, normal %.3g rad\n",
               holdable, pairs.size(), flat, midway, static_cast<unsigned long long>(held),
-              evaluations, worst_overlap);
+              evaluations, worst_overlap, worst_normal);
   // The hold must take most steps of the holdable poses (the motion is a tenth of its bounds).
   EXPECT_GT(held, static_cast<std::uint64_t>(evaluations) / 2);
   EXPECT_GT(holdable, static_cast<int>(pairs.size()) / 2);
