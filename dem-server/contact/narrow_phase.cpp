@@ -411,6 +411,21 @@ ContactStatus sphere_pair(const Shape& A, const Pose& pa, const Shape& B, const 
 
 }  // namespace
 
+void see_from_the_other_side(WarmStart& w, const Mat3& R_first, const Mat3& R_second) {
+  std::swap(w.x_body_a, w.x_body_b);
+  w.follow_b = 1.0 - w.follow_b;
+  if (w.mu != 0.0) {
+    w.mu = 1.0 / w.mu;
+  } else {
+    w.valid = false;
+  }
+  w.n_body_a = -(R_first.transpose() * (R_second * w.n_body_a));
+  std::swap(w.hold.point_a, w.hold.point_b);
+  const Vec3 normal_a = w.hold.normal_a;
+  w.hold.normal_a = -w.hold.normal_b;
+  w.hold.normal_b = -normal_a;
+}
+
 ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, const Pose& pb,
                                 WarmStart& warm, ContactPoint& out, NarrowPhaseStats& stats,
                                 const NarrowPhaseOptions& opt) {

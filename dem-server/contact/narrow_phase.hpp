@@ -62,6 +62,14 @@ struct WarmStart {
   HeldContact hold;
 };
 
+/// The warm start of a pair seen from the other side: first and second member traded places
+/// (Engine::sort_spatially). R_first, R_second: the rotations of the new first and second
+/// member. The midway conditions grad G_A + mu^2 grad G_B = 0, G_A = G_B hold for (B, A) with
+/// 1 / mu; the point's two body-frame copies trade places, it follows the new second as it
+/// followed the first; the common normal (A's frame, from A to B) turns; the held contact's
+/// two copies of its point trade places, and of its normal, reversed.
+void see_from_the_other_side(WarmStart& w, const Mat3& R_first, const Mat3& R_second);
+
 /// Tolerances of the narrow phase (docs/contact.md, "Tolerances"). L is the smallest
 /// semi-axis of the pair.
 struct NarrowPhaseOptions {

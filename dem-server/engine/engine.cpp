@@ -591,22 +591,6 @@ void Engine::balance_split(std::size_t n) {
   split_.swap(next);
 }
 
-namespace {
-// The warm start of a pair seen from the other side: first and second member traded places
-// (Engine::sort_spatially). The midway conditions grad G_A + mu^2 grad G_B = 0, G_A = G_B hold
-// for (B, A) with 1 / mu; the point's two body-frame copies trade places, it follows the new
-// second as it followed the first; the common normal (A's frame, from A to B) turns.
-void swap_sides(WarmStart& w, const Mat3& R_first, const Mat3& R_second) {
-  std::swap(w.x_body_a, w.x_body_b);
-  w.follow_b = 1.0 - w.follow_b;
-  if (w.mu != 0.0) {
-    w.mu = 1.0 / w.mu;
-  } else {
-    w.valid = false;
-  }
-  w.n_body_a = -(R_first.transpose() * (R_second * w.n_body_a));
-}
-}  // namespace
 
 bool Engine::sort_if_due(std::uint64_t steps) {
   const std::uint64_t every = settings_.sort_interval;
@@ -662,7 +646,7 @@ bool Engine::sort_spatially() {
       PairState& ps = state[q];
       ps.xi = -ps.xi;
       ps.box_axis = 0;  // (a hint: the axis tested first)
-      swap_sides(ps.warm, p_.R[first[q]], p_.R[second[q]]);
+      see_from_the_other_side(ps.warm, p_.R[first[q]], p_.R[second[q]]);
       if (results) {
         result[q].force = -result[q].force;
         result[q].heat = -result[q].heat;

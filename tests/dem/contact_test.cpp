@@ -414,6 +414,47 @@ TEST(NarrowPhase, AHeldContactAgreesWithASolveWhileThePairBarelyMoves) {
   EXPECT_EQ(s.held, 0u);
 }
 
+TEST(NarrowPhase, AWarmStartSeenFromTheOtherSideHoldsTheSameContact) {
+  // The spatial sort trades a pair's members (see_from_the_other_side): the turned warm start
+  // must continue the same contact from B's side. 50 pins lying across each other, solved as
+  // (A, B); B then moved within the hold's bounds; (A, B) with the warm start and (B, A) with
+  // the turned one both hold (no solve) and agree: the same overlap and point, opposite
+  // normals, to rounding (1e-12 relative).
+  const Shape cyl(kCylinder);
+  std::mt19937_64 rng(12);
+  std::normal_distribution<double> N(0.0, 1.0);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  const Mat3 lying = rotation(Vec3::UnitY(), 0.5 * kPi);
+  int held_both = 0;
+  for (int i = 0; i < 50; ++i) {
+    const Mat3 Ra = rotation(Vec3(N(rng), N(rng), N(rng)), 0.01 * N(rng)) * lying;
+    const Mat3 Rb = rotation(Vec3(N(rng), N(rng), N(rng)), 0.01 * N(rng)) *
+                    rotation(Vec3::UnitZ(), (10.0 + 80.0 * U(rng)) * kPi / 180.0) * lying;
+    Vec3 xb(0.0, 0.0, 2.0 * kCylinder.a);
+    for (int k = 0; k < 3; ++k) xb.z() -= 1e-6 - solve(cyl, at(Vec3::Zero(), Ra), cyl, at(xb, Rb)).cp.overlap;
+    const Pose pa = at(Vec3::Zero(), Ra);
+    WarmStart warm;
+    NarrowPhaseStats st;
+    ContactPoint cp;
+    ASSERT_EQ(particle_particle(cyl, pa, cyl, at(xb, Rb), warm, cp, st), ContactStatus::Touching);
+    if (warm.hold.slip2 == 0.0) continue;  // flat or grazing: not held
+    WarmStart turned = warm;
+    see_from_the_other_side(turned, Rb, Ra);
+    const Pose pb = at(xb + 0.1 * std::sqrt(warm.hold.slip2) * Vec3(1.0, 0.0, 0.0), Rb);
+    NarrowPhaseStats s_ab, s_ba;
+    ContactPoint ab, ba;
+    particle_particle(cyl, pa, cyl, pb, warm, ab, s_ab);
+    particle_particle(cyl, pb, cyl, pa, turned, ba, s_ba);
+    EXPECT_EQ(s_ab.held, s_ba.held);
+    if (s_ab.held == 1 && s_ba.held == 1) ++held_both;
+    EXPECT_NEAR(ba.overlap, ab.overlap, 1e-12 * ab.overlap);
+    EXPECT_LT((ba.normal + ab.normal).norm(), 1e-12);
+    EXPECT_LT((ba.point - ab.point).norm(), 1e-12 * kCylinder.c);
+  }
+  std::printf("seen from the other side: %d of 50 held from both sides\n", held_both);
+  EXPECT_GT(held_both, 30);
+}
+
 TEST(NarrowPhase, FallbackAgreesWithNewton) {
   // With Newton and the homotopy disabled (0 iterations, 0 stages) every call goes to the
   // ellipsoid-method fallback: on 100 random touching and 100 separated poses it must give
