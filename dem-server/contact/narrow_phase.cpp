@@ -213,14 +213,20 @@ HoldCurvatures hold_curvatures(const TangentForm& fa, double slope_a, const Tang
 // errs by about 1.4 depth k.sum per metre of slip or approach (measured in
 // NarrowPhase.AHeldContactAgreesWithASolveWhileThePairBarelyMoves): both <= overlap /
 // (2 depth k.sum).
-void keep(const PairPotential& P, const Vec3& point, const Vec3& n, double overlap,
-          const HoldCurvatures* k, bool midway, const HoldTolerances& t, HeldContact& h) {
+// The held contact's point, normal and overlap from a solve (A's frame), its bounds as they were.
+void place(const PairPotential& P, const Vec3& point, const Vec3& n, double overlap,
+           HeldContact& h) {
   h.point_a = point;
   h.point_b = P.to_b(point);
   h.normal_a = n;
   h.normal_b = P.rot.transpose() * n;
   h.overlap = overlap;
   h.steps = 0;
+}
+
+void keep(const PairPotential& P, const Vec3& point, const Vec3& n, double overlap,
+          const HoldCurvatures* k, bool midway, const HoldTolerances& t, HeldContact& h) {
+  place(P, point, n, overlap, h);
   if (!k || !(k->sum > 0.0) || !(overlap > t.grazing)) {
     h.slip2 = 0.0;
     return;
@@ -470,10 +476,8 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
       if (D > 0.0) {
         ++stats.touching;
         // Curved on both sides: held with the bounds of the solve that found it.
-        const double slip2 = warm.hold.slip2, approach2 = warm.hold.approach2;
-        keep(P, point, n, D, nullptr, false, hold_tol, warm.hold);
-        warm.hold.slip2 = D > hold_tol.grazing ? slip2 : 0.0;
-        warm.hold.approach2 = approach2;
+        place(P, point, n, D, warm.hold);
+        if (!(D > hold_tol.grazing)) warm.hold.slip2 = 0.0;
         return ContactStatus::Touching;
       }
       warm.hold.slip2 = 0.0;
