@@ -165,6 +165,7 @@ bool common_normal(const PairPotential& P, const Vec3& n0, double length, int ma
 // potentials' mismatch tolerance x L, within which a pair may come back either way).
 struct HoldTolerances {
   double overlap, normal, grazing;
+  bool enabled;  // hold_steps > 0: nothing is kept otherwise
 };
 
 // The curvatures a held contact's bounds take (1/m): `sum`, the largest of the two level
@@ -329,7 +330,6 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
   // The slip a held contact may take (docs/contact.md, "Held contacts"); flat (the point not
   // unique: the conditions' smallest curvature below the flatness bound): never held. Both
   // surfaces curved: held (the point is the common normal's, unique however flat M is).
-  const HoldCurvatures hk = hold_curvatures(fa, e.na, fb, e.nb);
   const bool unique = km.smallest * length >= kFlatCurvature;
   // A contact point moves with the more sharply curved surface: for two spheres it follows B
   // by r_A / (r_A + r_B) = kappa_B / (kappa_A + kappa_B) when B slides on A.
@@ -377,7 +377,10 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
       out.point = pa.position + pa.rotation * point;
       warm.n_body_a = n_star;
       warm.normal_valid = true;
-      keep(P, point, n_star, D, &hk, false, hold, warm.hold);
+      if (hold.enabled) {
+        const HoldCurvatures hk = hold_curvatures(fa, e.na, fb, e.nb);
+        keep(P, point, n_star, D, &hk, false, hold, warm.hold);
+      }
       return ContactStatus::Touching;
     }
   }
@@ -393,7 +396,10 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
     point = x + (0.5 * (ta - tb)) * n;
   }
   out.point = pa.position + pa.rotation * point;
-  keep(P, point, n, out.overlap, unique ? &hk : nullptr, true, hold, warm.hold);
+  if (hold.enabled && unique) {
+    const HoldCurvatures hk = hold_curvatures(fa, e.na, fb, e.nb);
+    keep(P, point, n, out.overlap, &hk, true, hold, warm.hold);
+  }
   return ContactStatus::Touching;
 }
 
@@ -450,7 +456,7 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
   const MidwayOptions mo = midway_options(opt, length, contact_extent(A, B));
   const double ray_tol = opt.ray_tolerance * length;
   const HoldTolerances hold_tol{opt.overlap_tolerance * length, opt.tolerance,
-                                10.0 * opt.tolerance * length};
+                                10.0 * opt.tolerance * length, opt.hold_steps > 0};
 
   // A contact held from the last solve (docs/contact.md, "Held contacts").
   if (warm.hold.slip2 > 0.0 && opt.hold_steps > 0 &&
@@ -476,7 +482,7 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
       if (D > 0.0) {
         ++stats.touching;
         // Curved on both sides: held with the bounds of the solve that found it.
-        place(P, point, n, D, warm.hold);
+        if (warm.hold.slip2 > 0.0) place(P, point, n, D, warm.hold);
         if (!(D > hold_tol.grazing)) warm.hold.slip2 = 0.0;
         return ContactStatus::Touching;
       }
