@@ -213,7 +213,23 @@ HoldCurvatures hold_curvatures(const TangentForm& fa, double slope_a, const Tang
 // measured along the normal through a point that moves across it as the pair approaches,
 // errs by about 1.4 depth k.sum per metre of slip or approach (measured in
 // NarrowPhase.AHeldContactAgreesWithASolveWhileThePairBarelyMoves): both <= overlap /
-// (2 depth k.sum).
+// (2 depth k.sum midway), midway = 1. Where both surfaces are ray cast and meet the line at
+// right angles (SquareCrossing: two straight sides crossed, G a distance there), the overlap
+// along the line is stationary in the line's place and the error is some 500 times smaller
+// (0.0026 depth k.sum per metre, the worst of 254 crossed pins): midway = kSquareShare.
+// Both ray casts meet their surfaces at right angles to within kSquareCrossing (the sum of the
+// two slopes tan(phi) across the line, to which the overlap's change with the line's place is
+// proportional): 1.8e-6 at most for 254 pins crossed side on side at 5-90 degrees, 0.03
+// typical for curved partners.
+constexpr double kSquareCrossing = 1e-4;
+constexpr double kSquareShare = 0.01;
+bool square_crossing(double cos_a, double cos_b) {
+  const auto slope = [](double c) {
+    return c > 0.0 ? std::sqrt(std::max(0.0, 1.0 - c * c)) / c : std::numeric_limits<double>::infinity();
+  };
+  return slope(cos_a) + slope(cos_b) <= kSquareCrossing;
+}
+
 // The held contact's point, normal and overlap from a solve (A's frame), its bounds as they were.
 void place(const PairPotential& P, const Vec3& point, const Vec3& n, double overlap,
            HeldContact& h) {
@@ -226,7 +242,7 @@ void place(const PairPotential& P, const Vec3& point, const Vec3& n, double over
 }
 
 void keep(const PairPotential& P, const Vec3& point, const Vec3& n, double overlap,
-          const HoldCurvatures* k, bool midway, const HoldTolerances& t, HeldContact& h) {
+          const HoldCurvatures* k, double midway, const HoldTolerances& t, HeldContact& h) {
   place(P, point, n, overlap, h);
   if (!k || !(k->sum > 0.0) || !(overlap > t.grazing)) {
     h.slip2 = 0.0;
@@ -235,8 +251,8 @@ void keep(const PairPotential& P, const Vec3& point, const Vec3& n, double overl
   h.slip2 = 2.0 * t.overlap / k->sum;
   if (k->slide > 0.0) h.slip2 = std::min(h.slip2, (t.normal / k->slide) * (t.normal / k->slide));
   h.approach2 = std::numeric_limits<double>::max();
-  if (midway) {
-    const double s = t.overlap / (2.0 * overlap * k->sum);
+  if (midway > 0.0) {
+    const double s = t.overlap / (2.0 * overlap * k->sum * midway);
     h.slip2 = std::min(h.slip2, s * s);
     h.approach2 = s * s;
   }
@@ -354,13 +370,14 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
     tb = -n.dot(sb);
     flat_b = (sb + tb * n).norm() > reach;
   }
+  double cos_a = 0.0, cos_b = 0.0;  // how squarely the surfaces meet the ray casts
   if (flat_a) {
     const double ca = std::max(0.0, H ? n.dot(H->a * n) : n.dot(ha * n));
-    ta = ray_to_surface(P.a, x, n, e.ga, e.grad_a.dot(n), ca, ray_tol);
+    ta = ray_to_surface(P.a, x, n, e.ga, e.grad_a.dot(n), ca, ray_tol, &cos_a);
   }
   if (flat_b) {
     const double cb = std::max(0.0, H ? n.dot(H->b * n) : nb_body.dot(hb * nb_body));
-    tb = ray_to_surface(P.b, warm.x_body_b, -nb_body, e.gb, -e.grad_b.dot(n), cb, ray_tol);
+    tb = ray_to_surface(P.b, warm.x_body_b, -nb_body, e.gb, -e.grad_b.dot(n), cb, ray_tol, &cos_b);
   }
   out.overlap = ta + tb;
   if (!flat_a && !flat_b) {
@@ -379,7 +396,7 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
       warm.normal_valid = true;
       if (hold.enabled) {
         const HoldCurvatures hk = hold_curvatures(fa, e.na, fb, e.nb);
-        keep(P, point, n_star, D, &hk, false, hold, warm.hold);
+        keep(P, point, n_star, D, &hk, 0.0, hold, warm.hold);
       }
       return ContactStatus::Touching;
     }
@@ -398,7 +415,8 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
   out.point = pa.position + pa.rotation * point;
   if (hold.enabled && unique) {
     const HoldCurvatures hk = hold_curvatures(fa, e.na, fb, e.nb);
-    keep(P, point, n, out.overlap, &hk, true, hold, warm.hold);
+    keep(P, point, n, out.overlap, &hk,
+         flat_a && flat_b && square_crossing(cos_a, cos_b) ? kSquareShare : 1.0, hold, warm.hold);
   }
   return ContactStatus::Touching;
 }

@@ -5,7 +5,8 @@
 namespace bedsim::dem {
 
 double ray_to_surface(const SuperellipsoidPotential& p, const Vec3& x, const Vec3& d, double g0,
-                      double s0, double curv, double tol) {
+                      double s0, double curv, double tol, double* cosine) {
+  if (cosine) *cosine = 0.0;
   if (!(g0 < 0.0)) return 0.0;  // on or outside the surface
   if (s0 > 0.0) {
     // Smaller positive root of g0 + s0 t + curv t^2 / 2, in the cancellation-free form.
@@ -26,7 +27,10 @@ double ray_to_surface(const SuperellipsoidPotential& p, const Vec3& x, const Vec
       s_prev = s;
       t -= dt;
       if (!(t > 0.0)) break;
-      if (0.5 * g2 * dt * dt <= tol * s) return t;
+      if (0.5 * g2 * dt * dt <= tol * s) {
+        if (cosine) *cosine = s / grad.norm();
+        return t;
+      }
     }
   }
   // Bracketing bisection: G(x) < 0 (inside) and G grows at least linearly far out along d

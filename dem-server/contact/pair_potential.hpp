@@ -104,8 +104,10 @@ inline Curvatures tangential_curvatures(const Mat3& H, double slope, const Vec3&
 /// curv = d^T H d, any estimate >= 0: 0 gives a Newton step), then Newton steps follow, which
 /// from beyond the root descend onto it monotonically and quadratically. Stops when the
 /// predicted error of the next step is below tol (m); where the slope is not positive a
-/// bracketing bisection takes over. Returns t (m).
+/// bracketing bisection takes over. Returns t (m). [out] cosine (may be null): grad G . d /
+/// |grad G| at the last Newton iterate, beside the root by less than tol: how squarely the
+/// surface meets the ray there (1: at right angles); 0 where the bisection took over.
 double ray_to_surface(const SuperellipsoidPotential& p, const Vec3& x, const Vec3& d, double g0,
-                      double s0, double curv, double tol);
+                      double s0, double curv, double tol, double* cosine = nullptr);
 
 }  // namespace bedsim::dem

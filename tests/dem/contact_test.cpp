@@ -329,9 +329,9 @@ TEST(NarrowPhase, AHeldContactAgreesWithASolveWhileThePairBarelyMoves) {
     for (int k = 0; k < 3; ++k) xb.z() -= d - solve(cyl, at(Vec3::Zero(), Ra), cyl, at(xb, Rb)).cp.overlap;
     pairs.emplace_back(at(Vec3::Zero(), Ra), at(xb, Rb));
   }
-  int holdable = 0, flat = 0, evaluations = 0, midway = 0;
+  int holdable = 0, flat = 0, evaluations = 0, midway = 0, at_bound = 0;
   std::uint64_t held = 0;
-  double worst_overlap = 0.0, worst_normal = 0.0;
+  double worst_overlap = 0.0, worst_normal = 0.0, worst_at_bound = 0.0;
   for (const auto& [pa, pb0] : pairs) {
     WarmStart warm;
     NarrowPhaseStats st;
@@ -375,6 +375,26 @@ TEST(NarrowPhase, AHeldContactAgreesWithASolveWhileThePairBarelyMoves) {
       EXPECT_LT((c.point - ref.cp.point).norm(),
                 2.0 * slip + opt.hold_tilt / (kFlatCurvature / L) + kNormalTol * kCylinder.c);
     }
+    // At the bounds: slid by just under the slip bound (or brought closer by just under the
+    // approach bound, at most 2e-8 m) from the pose the contact was kept in, in one step, the
+    // contact is held and its overlap still within the solver's tolerance of a cold solve.
+    for (int k = 0; k < 2; ++k) {
+      WarmStart w = start;
+      Pose q = pb0;
+      if (k == 0) {
+        q.position += 0.999 * slip * cp.normal.cross(Vec3(N(rng), N(rng), N(rng))).normalized();
+      } else {
+        q.position -= std::min(2e-8, 0.999 * std::sqrt(start.hold.approach2)) * cp.normal;
+      }
+      NarrowPhaseStats s;
+      ContactPoint c;
+      particle_particle(cyl, pa, cyl, q, w, c, s, opt);
+      if (s.held == 0) continue;  // (a slip also turns the normal: the tilt may refuse it)
+      ++at_bound;
+      const double err = std::abs(c.overlap - solve(cyl, pa, cyl, q).cp.overlap);
+      worst_at_bound = std::max(worst_at_bound, err);
+      EXPECT_LT(err, kOverlapTol) << (k == 0 ? "slid" : "approached") << " to the bound";
+    }
     // Past the bounds: turned by twice the tilt bound, or slid by twice the slip bound, from
     // the pose the contact was kept in, the next call solves.
     for (int k = 0; k < 3; ++k) {
@@ -397,13 +417,15 @@ TEST(NarrowPhase, AHeldContactAgreesWithASolveWhileThePairBarelyMoves) {
     }
   }
   std::printf("held contacts: %d of %zu poses holdable (%d flat, %d midway points), %llu of %d "
-              "steps held, worst overlap difference %.3g m, normal %.3g rad\n",
+              "steps held, worst overlap difference %.3g m, normal %.3g rad; at the bounds %d "
+              "held, worst overlap difference %.3g m\n",
               holdable, pairs.size(), flat, midway, static_cast<unsigned long long>(held),
-              evaluations, worst_overlap, worst_normal);
+              evaluations, worst_overlap, worst_normal, at_bound, worst_at_bound);
   // The hold must take most steps of the holdable poses (the motion is a tenth of its bounds).
   EXPECT_GT(held, static_cast<std::uint64_t>(evaluations) / 2);
   EXPECT_GT(holdable, static_cast<int>(pairs.size()) / 2);
   EXPECT_GT(midway, 50);
+  EXPECT_GT(at_bound, holdable / 2);
   // Off: solved at every step.
   NarrowPhaseOptions off;
   off.hold_steps = 0;
