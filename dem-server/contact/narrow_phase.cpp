@@ -223,6 +223,11 @@ HoldCurvatures hold_curvatures(const TangentForm& fa, double slope_a, const Tang
 // typical for curved partners.
 constexpr double kSquareCrossing = 1e-4;
 constexpr double kSquareShare = 0.01;
+// ... and its point well determined: the conditions' smallest curvature at least this many
+// times the flatness bound. Pins crossed at small angles, nearly parallel, come closer to it:
+// their point runs along the axes as the pair turns, and with the looser bound their held
+// normals were off a solve by up to 1.1e-5 rad in the settled bed (3.2e-6 with this margin).
+constexpr double kSquareUnique = 10.0;
 bool square_crossing(double cos_a, double cos_b) {
   const auto slope = [](double c) {
     return c > 0.0 ? std::sqrt(std::max(0.0, 1.0 - c * c)) / c : std::numeric_limits<double>::infinity();
@@ -415,8 +420,9 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
   out.point = pa.position + pa.rotation * point;
   if (hold.enabled && unique) {
     const HoldCurvatures hk = hold_curvatures(fa, e.na, fb, e.nb);
-    keep(P, point, n, out.overlap, &hk,
-         flat_a && flat_b && square_crossing(cos_a, cos_b) ? kSquareShare : 1.0, hold, warm.hold);
+    const bool square = flat_a && flat_b && square_crossing(cos_a, cos_b) &&
+                        km.smallest * length >= kSquareUnique * kFlatCurvature;
+    keep(P, point, n, out.overlap, &hk, square ? kSquareShare : 1.0, hold, warm.hold);
   }
   return ContactStatus::Touching;
 }
