@@ -214,7 +214,7 @@ HoldCurvatures hold_curvatures(const TangentForm& fa, double slope_a, const Tang
 // errs by about 1.4 depth k.sum per metre of slip or approach (measured in
 // NarrowPhase.AHeldContactAgreesWithASolveWhileThePairBarelyMoves): both <= overlap /
 // (2 depth k.sum midway), midway = 1. Where both surfaces are ray cast and meet the line at
-// right angles (SquareCrossing: two straight sides crossed, G a distance there), the overlap
+// right angles (square_crossing below: two straight sides crossed, G a distance there), the overlap
 // along the line is stationary in the line's place and the error is some 500 times smaller
 // (0.0026 depth k.sum per metre, the worst of 254 crossed pins): midway = kSquareShare.
 // Both ray casts meet their surfaces at right angles to within kSquareCrossing (the sum of the
