@@ -259,6 +259,7 @@ int main(int argc, char** argv) {
     EngineCounters last;
     double contacts_per_particle = 0.0, pairs_per_particle = 0.0, box_per_particle = 0.0;
     std::size_t memory = 0;
+    std::uint64_t builds = 0;  // list rebuilds in the timed steps
   };
   auto time_once = [&](const DemCase& scene_case, Timing& t) {
     Engine e = make_engine(scene_case);
@@ -284,6 +285,7 @@ int main(int argc, char** argv) {
     t.contact_rates.push_back(static_cast<double>(contacts) / wall);
     t.narrow_rates.push_back(static_cast<double>(narrow) / wall);
     t.last = e.counters();
+    t.builds = e.counters().list_builds - before.list_builds;
     t.last.seconds_integration -= before.seconds_integration;
     t.last.seconds_list -= before.seconds_list;
     t.last.seconds_pairs -= before.seconds_pairs;
@@ -314,7 +316,8 @@ int main(int argc, char** argv) {
       "  particle-steps/s (median)     {:.4g}\n"
       "  contact evaluations/s         {:.4g}   ({:.2f} touching contacts per particle, incl. walls)\n"
       "  narrow-phase calls/s          {:.4g}   (held or solved)\n"
-      "  list pairs per particle       {:.2f}; box tests per particle-step {:.2f}\n"
+      "  list pairs per particle       {:.2f}; box tests per particle-step {:.2f}; list rebuilt {} "
+      "times in the last repeat\n"
       "  time shares: pairs (box test + narrow phase + force) {:.1f} %, particle pass (sums, "
       "walls) {:.1f} %, list rebuilds {:.1f} %, integration {:.1f} %\n"
       "  memory per particle           {} bytes\n"
@@ -326,7 +329,7 @@ int main(int argc, char** argv) {
       extras["settle_time"], extras["settle_max_speed"], threads,
       steps, repeats,
       median(cold.rates), median(cold.contact_rates), cold.contacts_per_particle,
-      median(cold.narrow_rates), cold.pairs_per_particle, cold.box_per_particle,
+      median(cold.narrow_rates), cold.pairs_per_particle, cold.box_per_particle, cold.builds,
       100.0 * last.seconds_pairs / total, 100.0 * last.seconds_particles / total,
       100.0 * last.seconds_list / total, 100.0 * last.seconds_integration / total, cold.memory,
       last.narrow.fallback, last.narrow.failures, nc.calls, share(nc.held), share(nc.common_normal_warm),

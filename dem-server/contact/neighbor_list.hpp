@@ -100,16 +100,27 @@ void NeighborList::transfer(const NeighborList& old_list, const std::vector<T>& 
                             const NeighborList& new_list, std::vector<T>& new_data,
                             const T& fresh) {
   const std::size_t n = new_list.particle_count();
-  new_data.assign(new_list.pair_count(), fresh);
-  if (old_list.particle_count() != n) return;
+  const std::size_t pairs = new_list.pair_count();
+  // Each entry is written once, by the thread of its particle: new_data is the buffer of the
+  // build before last (the engine swaps two), and a fill before the copy would pass over all
+  // of it once more, on one thread. Where the list outgrows the buffer it is reallocated with
+  // a quarter to spare: a bed in motion lists a few more pairs at one build and fewer at the
+  // next, and an exact fit would be reallocated (fresh pages, faulted in one by one) at every
+  // build that set a new high (a fifth of the poured fluidized bed's DEM time, 2026-12-24).
+  if (new_data.capacity() < pairs) {
+    new_data.clear();
+    new_data.reserve(pairs + pairs / 4);
+  }
+  new_data.resize(pairs, fresh);
+  const bool same = old_list.particle_count() == n;
 #pragma omp parallel for schedule(static) if (n > 2048)
   for (std::size_t i = 0; i < n; ++i) {
-    std::uint32_t p_old = old_list.begin(i);
-    const std::uint32_t old_end = old_list.end(i);
+    std::uint32_t p_old = same ? old_list.begin(i) : 0;
+    const std::uint32_t old_end = same ? old_list.end(i) : 0;
     for (std::uint32_t p = new_list.begin(i); p < new_list.end(i); ++p) {
       const std::uint32_t j = new_list.second_[p];
       while (p_old < old_end && old_list.second_[p_old] < j) ++p_old;
-      if (p_old < old_end && old_list.second_[p_old] == j) new_data[p] = old_data[p_old];
+      new_data[p] = p_old < old_end && old_list.second_[p_old] == j ? old_data[p_old] : fresh;
     }
   }
 }

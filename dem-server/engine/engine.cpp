@@ -377,6 +377,20 @@ void Engine::compute_forces(bool rebuild) {
   forces_ready_ = true;
 }
 
+namespace {
+// v = n copies of value: in place where it fits, else reallocated with a quarter to spare (as
+// NeighborList::transfer does: an exact fit would be reallocated, and its fresh pages faulted
+// in, at every rebuild of a bed in motion that lists a few more pairs than ever before).
+template <class T>
+void refill(std::vector<T>& v, std::size_t n, const T& value) {
+  if (v.capacity() < n) {
+    v.clear();
+    v.reserve(n + n / 4);
+  }
+  v.assign(n, value);
+}
+}  // namespace
+
 void Engine::rebuild_list() {
   std::swap(list_, old_list_);
   std::swap(pair_state_, old_pair_state_);
@@ -394,8 +408,8 @@ void Engine::rebuild_list() {
     NeighborList::transfer(old_list_, old_sub_springs_, list_, sub_springs_,
                            std::vector<SubSpring>{});
   }
-  pair_result_.assign(list_.pair_count(), PairResult{});
-  pair_touching_.assign(list_.pair_count(), 0);
+  refill(pair_result_, list_.pair_count(), PairResult{});
+  refill(pair_touching_, list_.pair_count(), std::uint8_t{0});
   ++counters_.list_builds;
 }
 
@@ -964,11 +978,13 @@ void Engine::fluid_forcing(std::size_t i, Vec3& F, double& q_conv) {
   if (!(slip > 0.0)) dir = fluid_.velocity[i].squaredNorm() > 0.0 ? fluid_.velocity[i] : Vec3(0, 0, 1);
   const Vec3 n_body = (p_.R[i].transpose() * dir).normalized();
   const double phi = shape.sphericity();
-  const double phi_perp = shape.crosswise_sphericity(n_body);
+  // One table lookup (two inverse trigonometric functions) for both uses of the shadow.
+  const double area = shape.projected_area(n_body);
+  const double phi_perp = shape.crosswise_sphericity_of_area(area);
   double beta = 0.0;
   if (fluid_.drag) {
     const double A_ref = fluid_.drag_area == DragReferenceArea::Projected
-                             ? shape.projected_area(n_body)
+                             ? area
                              : 0.25 * M_PI * d_p * d_p;
     beta = drag_beta(rho, mu, eps, slip, d_p, phi, phi_perp, A_ref);
   }

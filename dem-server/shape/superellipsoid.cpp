@@ -281,7 +281,11 @@ double Shape::projected_area(const Vec3& n_body) const {
 }
 
 double Shape::crosswise_sphericity(const Vec3& n_body) const {
-  return 0.25 * kPi * equivalent_diameter_ * equivalent_diameter_ / projected_area(n_body);
+  return crosswise_sphericity_of_area(projected_area(n_body));
+}
+
+double Shape::crosswise_sphericity_of_area(double area) const {
+  return 0.25 * kPi * equivalent_diameter_ * equivalent_diameter_ / area;
 }
 
 std::vector<SubParticle> Shape::subparticles(int count) const {

@@ -80,6 +80,8 @@ class Shape {
   /// Crosswise sphericity phi_perp = (pi d_p^2 / 4) / A(n) (-), MODEL.md section 1.
   /// [in] n_body: direction in the body frame.
   double crosswise_sphericity(const Vec3& n_body) const;
+  /// The same from the projected area A(n) (m^2), where the caller has looked it up already.
+  double crosswise_sphericity_of_area(double area) const;
   /// The shadow area computed directly (no table), m^2: the area of the projected convex
   /// outline traced by the support map, refined adaptively in the normal angle until the
   /// estimate is within rel_tol (bracketed by the inscribed and circumscribed polygons).
