@@ -95,6 +95,18 @@ class NeighborList {
   std::vector<std::uint32_t> cell_start_, cell_particles_, particle_cell_;
 };
 
+/// Room for n entries in v: where it lacks it, v is emptied and reallocated with a quarter to
+/// spare. A bed in motion lists a few more pairs at one build and fewer at the next; an exact
+/// fit would be reallocated (fresh pages, faulted in one by one, on one thread) at every build
+/// that set a new high: a sixth of the poured fluidized bed's DEM time (docs/performance.md,
+/// "Rebuilds that reallocated").
+template <class T>
+void reserve_with_spare(std::vector<T>& v, std::size_t n) {
+  if (v.capacity() >= n) return;
+  v.clear();
+  v.reserve(n + n / 4);
+}
+
 template <class T>
 void NeighborList::transfer(const NeighborList& old_list, const std::vector<T>& old_data,
                             const NeighborList& new_list, std::vector<T>& new_data,
@@ -103,14 +115,8 @@ void NeighborList::transfer(const NeighborList& old_list, const std::vector<T>& 
   const std::size_t pairs = new_list.pair_count();
   // Each entry is written once, by the thread of its particle: new_data is the buffer of the
   // build before last (the engine swaps two), and a fill before the copy would pass over all
-  // of it once more, on one thread. Where the list outgrows the buffer it is reallocated with
-  // a quarter to spare: a bed in motion lists a few more pairs at one build and fewer at the
-  // next, and an exact fit would be reallocated (fresh pages, faulted in one by one) at every
-  // build that set a new high (a fifth of the poured fluidized bed's DEM time, 2026-12-24).
-  if (new_data.capacity() < pairs) {
-    new_data.clear();
-    new_data.reserve(pairs + pairs / 4);
-  }
+  // of it once more, on one thread.
+  reserve_with_spare(new_data, pairs);
   new_data.resize(pairs, fresh);
   const bool same = old_list.particle_count() == n;
 #pragma omp parallel for schedule(static) if (n > 2048)

@@ -377,20 +377,6 @@ void Engine::compute_forces(bool rebuild) {
   forces_ready_ = true;
 }
 
-namespace {
-// v = n copies of value: in place where it fits, else reallocated with a quarter to spare (as
-// NeighborList::transfer does: an exact fit would be reallocated, and its fresh pages faulted
-// in, at every rebuild of a bed in motion that lists a few more pairs than ever before).
-template <class T>
-void refill(std::vector<T>& v, std::size_t n, const T& value) {
-  if (v.capacity() < n) {
-    v.clear();
-    v.reserve(n + n / 4);
-  }
-  v.assign(n, value);
-}
-}  // namespace
-
 void Engine::rebuild_list() {
   std::swap(list_, old_list_);
   std::swap(pair_state_, old_pair_state_);
@@ -408,8 +394,10 @@ void Engine::rebuild_list() {
     NeighborList::transfer(old_list_, old_sub_springs_, list_, sub_springs_,
                            std::vector<SubSpring>{});
   }
-  refill(pair_result_, list_.pair_count(), PairResult{});
-  refill(pair_touching_, list_.pair_count(), std::uint8_t{0});
+  reserve_with_spare(pair_result_, list_.pair_count());
+  reserve_with_spare(pair_touching_, list_.pair_count());
+  pair_result_.assign(list_.pair_count(), PairResult{});
+  pair_touching_.assign(list_.pair_count(), 0);
   ++counters_.list_builds;
 }
 
