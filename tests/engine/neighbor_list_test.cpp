@@ -71,7 +71,10 @@ TEST(NeighborList, MatchesBruteForce) {
 }
 
 // Scenario: particles move by less, then by more than half the skin; the rebuild flag follows,
-// and per-pair data survive the rebuild for the pairs that remain.
+// and per-pair data survive the rebuild for the pairs that remain. The data go into a buffer
+// that still holds another list's entries (the engine reuses the one of the build before last):
+// every pair of the new list gets its old entry if it was in the old list, and the fresh value
+// otherwise, whatever the buffer held; a list of another particle count carries nothing.
 TEST(NeighborList, RebuildCriterionAndTransfer) {
   Cloud c = random_cloud(500, 11);
   const double skin = 0.001;
@@ -84,25 +87,42 @@ TEST(NeighborList, RebuildCriterionAndTransfer) {
   moved[3].x() += 0.02 * skin;
   EXPECT_TRUE(a.needs_rebuild(moved));
 
+  const auto id = [](const NeighborList& l, std::size_t p) {
+    return 1000.0 * l.first()[p] + l.second()[p];
+  };
   std::vector<double> data(a.pair_count());
-  for (std::size_t p = 0; p < data.size(); ++p) {
-    data[p] = 1000.0 * a.first()[p] + a.second()[p];
-  }
-  moved[3].x() += 0.01;  // particle 3 leaves its neighbours
+  for (std::size_t p = 0; p < data.size(); ++p) data[p] = id(a, p);
+  moved[3] = c.x[100] + Vec3(0.5 * c.r[100], 0.0, 0.0);  // 3 leaves its neighbours for 100's
   NeighborList b;
   b.build(moved, c.r, skin, Vec3::Zero(), Vec3(0.05, 0.05, 0.1));
-  std::vector<double> carried;
-  NeighborList::transfer(a, data, b, carried, -1.0);
-  ASSERT_EQ(carried.size(), b.pair_count());
-  std::size_t kept = 0;
-  for (std::size_t p = 0; p < carried.size(); ++p) {
-    const double id = 1000.0 * b.first()[p] + b.second()[p];
-    if (carried[p] >= 0.0) {
-      EXPECT_EQ(carried[p], id);
-      ++kept;
+  std::set<std::pair<std::uint32_t, std::uint32_t>> in_a;
+  for (std::size_t p = 0; p < a.pair_count(); ++p) in_a.insert({a.first()[p], a.second()[p]});
+  for (const std::size_t stale : {std::size_t{0}, b.pair_count() / 2, 2 * b.pair_count()}) {
+    std::vector<double> carried(stale, 7.0e9);  // left over from another list
+    NeighborList::transfer(a, data, b, carried, -1.0);
+    ASSERT_EQ(carried.size(), b.pair_count());
+    std::size_t kept = 0, fresh = 0;
+    for (std::size_t p = 0; p < carried.size(); ++p) {
+      if (in_a.count({b.first()[p], b.second()[p]})) {
+        EXPECT_EQ(carried[p], id(b, p)) << "pair " << p << ", buffer of " << stale;
+        ++kept;
+      } else {
+        EXPECT_EQ(carried[p], -1.0) << "pair " << p << ", buffer of " << stale;
+        ++fresh;
+      }
     }
+    EXPECT_GT(kept, a.pair_count() / 2);
+    EXPECT_GT(fresh, 0u);  // particle 3 met new neighbours (100 at least)
   }
-  EXPECT_GT(kept, a.pair_count() / 2);
+  // Another particle count: nothing carries over.
+  std::vector<Vec3> fewer(moved.begin(), moved.end() - 1);
+  std::vector<double> fewer_r(c.r.begin(), c.r.end() - 1);
+  NeighborList d;
+  d.build(fewer, fewer_r, skin, Vec3::Zero(), Vec3(0.05, 0.05, 0.1));
+  std::vector<double> none(3 * d.pair_count(), 7.0e9);
+  NeighborList::transfer(a, data, d, none, -1.0);
+  ASSERT_EQ(none.size(), d.pair_count());
+  for (double v : none) EXPECT_EQ(v, -1.0);
 }
 
 }  // namespace
