@@ -322,8 +322,9 @@ int main(int argc, char** argv) {
       "walls) {:.1f} %, list rebuilds {:.1f} %, integration {:.1f} %\n"
       "  memory per particle           {} bytes\n"
       "  narrow phase: fallbacks {}, failures {} (cumulative in the last repeat)\n"
-      "  narrow phase, last repeat: {} calls; held from the last solve {:.1f} %, common normal "
-      "from the last step {:.1f} %, midway warm {:.1f} % and cold {:.1f} % ({:.2f} Newton "
+      "  narrow phase, last repeat: {} calls; held from the last solve {:.1f} %, apart along "
+      "the last separating direction {:.1f} %, common normal from the last step {:.1f} %, "
+      "midway warm {:.1f} % and cold {:.1f} % ({:.2f} Newton "
       "iterations per converged one), homotopy {}; flat {:.1f} %\n",
       scene, settled.particles.size(), dump_file.empty() ? "poured for" : "from the dump, at",
       extras["settle_time"], extras["settle_max_speed"], threads,
@@ -332,7 +333,8 @@ int main(int argc, char** argv) {
       median(cold.narrow_rates), cold.pairs_per_particle, cold.box_per_particle, cold.builds,
       100.0 * last.seconds_pairs / total, 100.0 * last.seconds_particles / total,
       100.0 * last.seconds_list / total, 100.0 * last.seconds_integration / total, cold.memory,
-      last.narrow.fallback, last.narrow.failures, nc.calls, share(nc.held), share(nc.common_normal_warm),
+      last.narrow.fallback, last.narrow.failures, nc.calls, share(nc.held), share(nc.apart),
+      share(nc.common_normal_warm),
       share(nc.converged_warm), share(nc.converged_cold),
       nc.converged_warm + nc.converged_cold > 0
           ? static_cast<double>(nc.iterations) /

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include <fmt/format.h>
+
 #include "contact/midway_newton.hpp"
 #include "contact/minimax_fallback.hpp"
 #include "contact/pair_potential.hpp"
@@ -316,13 +318,18 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
   const Vec3 nb_body = P.rot.transpose() * n;
   out.normal = pa.rotation * n;
   if (!touching) {
-    // The two support planes normal to n and the gap between them.
+    // The two support planes normal to n and the gap between them; n kept to show the pair
+    // apart at the next steps without a solve while they still leave a gap.
     const double ha = P.a.support_value(n), hb = P.b.support_value(-nb_body);
     const double np = n.dot(P.pos);
     out.overlap = ha + hb - np;
     out.point = pa.position + pa.rotation * (x + (0.5 * (ha - hb + np) - n.dot(x)) * n);
+    warm.n_body_a = n;
+    warm.normal_valid = false;
+    warm.apart_valid = out.overlap < 0.0 ? 1 : 0;
     return ContactStatus::Separated;
   }
+  warm.apart_valid = 0;
   Vec3 t1, t2;
   tangent_basis(n, t1, t2);
   // The Hessians projected on the tangent plane: from H where the solver left them, otherwise
@@ -447,6 +454,25 @@ ContactStatus sphere_pair(const Shape& A, const Pose& pa, const Shape& B, const 
 
 }  // namespace
 
+std::string describe(const NarrowPhaseStats& s) {
+  if (s.calls == 0) return "contact solver: no calls";
+  const double c = static_cast<double>(s.calls);
+  auto pct = [c](std::uint64_t k) { return 100.0 * static_cast<double>(k) / c; };
+  // The calls that went to the midway solve (the rest took the closed form, a held contact or
+  // the last common normal); `iterations` counts theirs, every start and stage.
+  const std::uint64_t solves = s.calls - s.analytic - s.held - s.apart - s.common_normal_warm;
+  return fmt::format(
+      "contact solver: {} calls, {:.1f} % touching; answered by the closed form {:.1f} %, "
+      "held {:.1f} %, apart along the last separating direction {:.1f} %, the last common "
+      "normal {:.1f} %, warm midway {:.1f} %, cold midway "
+      "{:.1f} %, homotopy {:.2f} %, fallback {:.3f} % ({} undecided); {:.2f} Newton iterations "
+      "per call that went to the midway solve",
+      s.calls, pct(s.touching), pct(s.analytic), pct(s.held), pct(s.apart),
+      pct(s.common_normal_warm),
+      pct(s.converged_warm), pct(s.converged_cold), pct(s.homotopy), pct(s.fallback), s.failures,
+      solves > 0 ? static_cast<double>(s.iterations) / static_cast<double>(solves) : 0.0);
+}
+
 void see_from_the_other_side(WarmStart& w, const Mat3& R_first, const Mat3& R_second) {
   std::swap(w.x_body_a, w.x_body_b);
   w.follow_b = 1.0 - w.follow_b;
@@ -489,6 +515,26 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
     ++stats.held;
     ++stats.touching;
     return ContactStatus::Touching;
+  }
+
+  // Apart at the last solve: still apart if the support planes normal to the direction that
+  // showed it leave a gap (any direction with a gap proves it: a separating axis). The gap is
+  // a lower bound on the distance, as the engine's clearance needs.
+  if (warm.apart_valid == 1) {
+    const Vec3& n = warm.n_body_a;
+    const double ha = P.a.support_value(n), hb = P.b.support_value(-(P.rot.transpose() * n));
+    const double np = n.dot(P.pos);
+    const double D = ha + hb - np;
+    if (D < 0.0) {
+      ++stats.apart;
+      warm.hold.slip2 = 0.0;
+      const Vec3& x = warm.x_body_a;
+      out.normal = pa.rotation * n;
+      out.overlap = D;
+      out.point = pa.position + pa.rotation * (x + (0.5 * (ha - hb + np) - n.dot(x)) * n);
+      return ContactStatus::Separated;
+    }
+    warm.apart_valid = 0;
   }
 
   // A persisting contact: the common normal from the last one (two unknowns instead of the

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 
 #include "contact/contact_point.hpp"
 #include "shape/superellipsoid.hpp"
@@ -58,6 +59,11 @@ struct WarmStart {
   /// then re-solves only the two-dimensional common-normal problem from it.
   Vec3 n_body_a = Vec3::UnitZ();
   bool normal_valid = false;
+  /// Or (1; never both) n_body_a is the direction along which the last solve found the pair
+  /// apart: while the two support planes normal to it still leave a gap, the pair is apart
+  /// (a separating axis), shown without a solve. A byte that checkpoints of earlier builds
+  /// left as padding: any direction's gap is a proof, so whatever they hold is safe.
+  std::uint8_t apart_valid = 0;
   /// The last contact, for the steps that hold it instead of solving.
   HeldContact hold;
 };
@@ -117,6 +123,7 @@ struct NarrowPhaseStats {
   std::uint64_t common_normal = 0;        ///< midway results refined to the common normal
   std::uint64_t fallback_iterations = 0;  ///< ellipsoid-method iterations
   std::uint64_t held = 0;                 ///< touching contacts taken from the last solve (no solve)
+  std::uint64_t apart = 0;                ///< shown apart along the last separating direction (no solve)
 
   void add(const NarrowPhaseStats& o) {
     calls += o.calls;
@@ -134,8 +141,14 @@ struct NarrowPhaseStats {
     common_normal += o.common_normal;
     fallback_iterations += o.fallback_iterations;
     held += o.held;
+    apart += o.apart;
   }
 };
+
+/// One line for a log: how the calls were answered (held, from the last common normal, warm
+/// or cold midway solves, homotopy, fallback), as shares of all calls, and the Newton
+/// iterations per solve. "no calls" when there were none.
+std::string describe(const NarrowPhaseStats& s);
 
 /// Contact between particles A and B.
 /// [in] A, pa: shape and pose of A; [in] B, pb: of B; [in,out] warm: the pair's warm start

@@ -127,6 +127,19 @@ int DemServer::run() {
           } else if (c.kind() == pb::Control::KIND_STOP) {
             send_ack(in_.sequence(), "stopping");
             spdlog::info("stop at step {}, t = {:.6g} s", step_, engine_->time());
+            {
+              const EngineCounters& k = engine_->counters();
+              const double total = k.seconds_pairs + k.seconds_particles + k.seconds_list +
+                                   k.seconds_integration;
+              const auto share = [total](double x) { return total > 0.0 ? 100.0 * x / total : 0.0; };
+              spdlog::info(
+                  "DEM steps of this sitting: {:.1f} s; pairs (box tests, contact solver, forces) "
+                  "{:.1f} %, particle pass (sums, walls, fluid forcing) {:.1f} %, list rebuilds "
+                  "{:.1f} % ({} builds), integration {:.1f} %",
+                  total, share(k.seconds_pairs), share(k.seconds_particles), share(k.seconds_list),
+                  k.list_builds, share(k.seconds_integration));
+              spdlog::info("{}", describe(k.narrow));
+            }
             return 0;
           } else {
             throw ServerError(pb::Error::CODE_BAD_MESSAGE, 3,

@@ -135,7 +135,7 @@ TEST(NarrowPhaseRobustness, RandomPosesHaveNoSilentFailures) {
       "|overlap - delta| <= %.3f s1 (r/L) delta^2/L, |n - n_delta| <= %.3f s1 (r/L) delta/L\n",
       cold.calls, touching, frac(cold.converged_cold, cold.calls), frac(cold.homotopy, cold.calls),
       frac(cold.fallback, cold.calls), cold.fallback, cold.failures,
-      frac(warm.converged_warm + warm.common_normal_warm, warm.calls), warm.fallback, worst_depth,
+      frac(warm.converged_warm + warm.common_normal_warm + warm.apart, warm.calls), warm.fallback, worst_depth,
       worst_normal);
   EXPECT_EQ(wrong_certificate, 0) << "the construction itself failed";
   EXPECT_EQ(silent, 0) << "Touching/Separated disagrees with the certificate";
@@ -144,7 +144,9 @@ TEST(NarrowPhaseRobustness, RandomPosesHaveNoSilentFailures) {
   EXPECT_EQ(cold.failures + warm.failures, 0u);
   EXPECT_LE(cold.fallback, static_cast<std::uint64_t>(2e-3 * calls));
   EXPECT_LE(cold.homotopy, static_cast<std::uint64_t>(2e-2 * calls));
-  EXPECT_GE(warm.converged_warm + warm.common_normal_warm,
+  // From the warm start: a Newton solve, the last common normal, or (the apart poses) the last
+  // separating direction.
+  EXPECT_GE(warm.converged_warm + warm.common_normal_warm + warm.apart,
             static_cast<std::uint64_t>(0.99 * static_cast<double>(warm.calls)));
   EXPECT_GT(touching, poses / 3);
 }

@@ -291,6 +291,96 @@ TEST(NarrowPhase, WarmStartFollowsAPersistingContact) {
               static_cast<double>(total.iterations) / touching);
 }
 
+TEST(NarrowPhase, AnApartPairIsShownApartWithoutASolveUntilItTouches) {
+  // Cylinder pairs apart by g = 1e-6 to 1e-4 m along a random direction n, B brought towards A
+  // along n by g / 30 a step (and turned a little) until they overlap: at every step the warm call's status is a cold
+  // solve's (pairs within 1e-9 m of grazing may come back either way), the steps that take
+  // the last separating direction are most of the apart ones, and the gap such a step reports
+  // is a lower bound on the distance: B moved by 0.99 of it towards A, along the reported
+  // normal or along n, is still apart by a cold solve. When they first
+  // touch, overlap and normal are the cold solve's to the solver's tolerances.
+  const Shape cyl(kCylinder);
+  std::mt19937_64 rng(20261224);
+  std::normal_distribution<double> N(0.0, 1.0);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  constexpr double kGrazing = 1e-9;  // m
+  std::uint64_t apart_calls = 0, shown_apart = 0, touching_calls = 0;
+  for (int i = 0; i < 60; ++i) {
+    const double gap = std::pow(10.0, -6.0 + 2.0 * U(rng));
+    // kissing_pose's construction, keeping its direction n: B goes along -n.
+    const Mat3 Ra = rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * N(rng));
+    const Mat3 Rb = rotation(Vec3(N(rng), N(rng), N(rng)), 3.0 * N(rng));
+    const Vec3 n = Vec3(N(rng), N(rng), N(rng)).normalized();
+    const Pose pa = at(Vec3::Zero(), Ra);
+    Pose pb = at(Ra * cyl.support(Ra.transpose() * n) - Rb * cyl.support(Rb.transpose() * -n) + gap * n, Rb);
+    const Vec3 towards = -n;
+    const double stride = gap / 30.0;
+    // Turned about its centre by an angle that moves its surface by a fifth of the stride.
+    const Mat3 turn = rotation(Vec3(N(rng), N(rng), N(rng)), 0.2 * stride / cyl.bounding_radius());
+    WarmStart warm;
+    for (int step = 0; step < 100; ++step) {
+      SCOPED_TRACE(testing::Message() << "pair " << i << ", gap " << gap << ", step " << step);
+      NarrowPhaseStats st;
+      ContactPoint cp;
+      const ContactStatus status = particle_particle(cyl, pa, cyl, pb, warm, cp, st);
+      const Result ref = solve(cyl, pa, cyl, pb);
+      if (std::abs(ref.cp.overlap) > kGrazing) {
+        ASSERT_EQ(status, ref.status);
+      }
+      if (status == ContactStatus::Separated) {
+        ++apart_calls;
+        EXPECT_LT(cp.overlap, 0.0);
+        if (st.apart == 1) {
+          ++shown_apart;
+          const double g = -cp.overlap;
+          for (const Vec3& dir : {Vec3(-cp.normal), towards}) {
+            const Result nearer = solve(cyl, pa, cyl, at(pb.position + 0.99 * g * dir, pb.rotation));
+            EXPECT_TRUE(nearer.status == ContactStatus::Separated || nearer.cp.overlap < kGrazing)
+                << "moved by 0.99 of the reported gap " << g << ": overlap " << nearer.cp.overlap;
+          }
+        }
+      } else {
+        // The first touching call starts from the warm start the apart steps left: it agrees
+        // with a cold solve (the steps after it are a persisting contact, tested above).
+        ++touching_calls;
+        EXPECT_EQ(st.apart, 0u);
+        EXPECT_NEAR(cp.overlap, ref.cp.overlap, kOverlapTol);
+        EXPECT_LT((cp.normal - ref.cp.normal).norm(), kNormalTol);
+        break;
+      }
+      pb.position += stride * towards;
+      pb.rotation = turn * pb.rotation;
+    }
+  }
+  // Every pair came to touch. The first call of each is a solve, and so is each after the pair
+  // has come nearer than the last direction shows: most of the others take that direction.
+  EXPECT_EQ(touching_calls, 60u);
+  EXPECT_GT(static_cast<double>(shown_apart), 0.5 * static_cast<double>(apart_calls));
+  std::printf("apart calls %llu, shown apart along the last separating direction %llu, touching %llu\n",
+              static_cast<unsigned long long>(apart_calls),
+              static_cast<unsigned long long>(shown_apart),
+              static_cast<unsigned long long>(touching_calls));
+}
+
+TEST(NarrowPhase, TheLogLineGivesEachWayOfAnsweringAsAShareOfTheCalls) {
+  EXPECT_EQ(describe(NarrowPhaseStats{}), "contact solver: no calls");
+  NarrowPhaseStats s;
+  s.calls = 1000;
+  s.touching = 600;
+  s.held = 250;
+  s.apart = 300;
+  s.common_normal_warm = 50;
+  s.converged_warm = 380;
+  s.converged_cold = 20;
+  s.iterations = 600;  // over the 400 calls that went to the midway solve
+  const std::string line = describe(s);
+  for (const char* part : {"1000 calls", "60.0 % touching", "held 25.0 %",
+                           "last separating direction 30.0 %", "common normal 5.0 %",
+                           "warm midway 38.0 %", "cold midway 2.0 %", "1.50 Newton iterations"}) {
+    EXPECT_NE(line.find(part), std::string::npos) << part << " not in: " << line;
+  }
+}
+
 TEST(NarrowPhase, AHeldContactAgreesWithASolveWhileThePairBarelyMoves) {
   // Held contacts (docs/contact.md): 200 random touching poses of the paper's cylinders, 100
   // pins lying across each other and the known configurations, each then moved 16 steps by
