@@ -853,7 +853,10 @@ void CoupledRun::loop() {
     // Both peers wait at the cut: the DEM for the held FluidToParticle(k).
     forward(pb::ROLE_DEM, held_f2p_, pb::ROLE_FLUID);
   }
-  bool dem_timed = resume_;  // a wait that began with a FluidToParticle forwarded
+  // A wait that began with a FluidToParticle forwarded to a DEM ready for it: not the first
+  // after a resume, whose DEM is still loading its checkpoint (1.5 s for the fluidized bed's
+  // 18,000 pellets: 7 ms on each step of a 200-step segment).
+  bool dem_timed = false;
   cut_possible_ = resume_;
   while (true) {
     phase_ = fmt::format("waiting for the DEM's step {} (t = {:.6g} s)", state_.step + (resume_ || state_.step ? 1 : 0), state_.time);

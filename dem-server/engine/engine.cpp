@@ -396,7 +396,10 @@ void Engine::rebuild_list() {
   }
   reserve_with_spare(pair_result_, list_.pair_count());
   reserve_with_spare(pair_touching_, list_.pair_count());
-  pair_result_.assign(list_.pair_count(), PairResult{});
+  // The results are read only where pair_touching_ is set, which the pair pass sets for the
+  // pairs it writes: the entries of another list's pairs may stay (filling them cost a
+  // serial pass over 30-50 MB at every rebuild of the fluidized bed).
+  pair_result_.resize(list_.pair_count());
   pair_touching_.assign(list_.pair_count(), 0);
   ++counters_.list_builds;
 }

@@ -85,6 +85,10 @@ class DemServer {
   double frozen_seconds_ = 0.0;         // simulated time spent frozen, s
   std::uint64_t thaws_ = 0;
   Clock::time_point last_frozen_report_{};  // the last "does not freeze yet" message
+  // Wall time of this sitting's coupling steps in bedsim-dem, s: the whole of each (from the
+  // FluidToParticle received to the ParticleToFluid sent) and its DEM steps; logged at stop.
+  double coupled_seconds_ = 0.0, coupled_dem_seconds_ = 0.0;
+  std::uint64_t coupled_steps_ = 0;
   std::unique_ptr<SnapshotWriter> snapshots_;
   std::optional<CouplingScene> scene_;  // the case's gas, for the coupling limits at run start
   double speed_bound_ = 1e300;          // m/s: faster is an unstable integration (speed_bound)
@@ -114,10 +118,15 @@ int DemServer::run() {
       peer_->receive(in_, std::chrono::milliseconds(opt_.step_timeout_ms));
       switch (in_.payload_case()) {
         case pb::Envelope::kFluidToParticle:
+        {
+          const auto t0 = Clock::now();
           wire::check_arrays(in_, cells_);
           advance(in_.fluid_to_particle());
           send_particle_to_fluid();
+          coupled_seconds_ += std::chrono::duration<double>(Clock::now() - t0).count();
+          ++coupled_steps_;
           break;
+        }
         case pb::Envelope::kControl: {
           const pb::Control& c = in_.control();
           if (c.kind() == pb::Control::KIND_OUTPUT) {
@@ -139,6 +148,15 @@ int DemServer::run() {
                   total, share(k.seconds_pairs), share(k.seconds_particles), share(k.seconds_list),
                   k.list_builds, share(k.seconds_integration));
               spdlog::info("{}", describe(k.narrow));
+              if (coupled_steps_ > 0) {
+                const double per = 1e3 / static_cast<double>(coupled_steps_);
+                spdlog::info(
+                    "coupling steps of this sitting: {}, {:.2f} ms each in bedsim-dem from the "
+                    "gas received to the particles sent: {:.2f} ms of DEM steps, {:.2f} ms of "
+                    "the rest (mapping, deposits, checks, sorts, messages)",
+                    coupled_steps_, coupled_seconds_ * per, coupled_dem_seconds_ * per,
+                    (coupled_seconds_ - coupled_dem_seconds_) * per);
+              }
             }
             return 0;
           } else {
@@ -460,7 +478,9 @@ void DemServer::advance(const pb::FluidToParticle& gas) {
     for (std::uint64_t k = 0; k < n; ++k) e.frozen_step((k + 1) * m / n - k * m / n);
     frozen_seconds_ += static_cast<double>(m) * dt;
   } else {
+    const auto t0 = Clock::now();
     for (int s = 0; s < substeps_; ++s) e.step();
+    coupled_dem_seconds_ += std::chrono::duration<double>(Clock::now() - t0).count();
   }
   watch_numerics();
   if (!e.frozen()) watch_overlap();

@@ -3,6 +3,7 @@
 #include "contact/neighbor_list.hpp"
 
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <random>
 #include <set>
@@ -28,46 +29,56 @@ Cloud random_cloud(int n, unsigned seed) {
   return c;
 }
 
-// Scenario: 2000 polydisperse spheres in a box (some outside the grid box); the list holds
-// exactly the pairs a brute-force O(N^2) search finds within r_i + r_j + skin.
+// Scenario: 2000 polydisperse spheres in a box (some outside the grid box), and 6000 (above
+// 2048 the list's two passes run in parallel), on one thread and on two; the list holds
+// exactly the pairs a brute-force O(N^2) search finds within r_i + r_j + skin, and its
+// indices are consistent.
 TEST(NeighborList, MatchesBruteForce) {
-  Cloud c = random_cloud(2000, 7);
-  c.x[5] = Vec3(-0.2, 0.0, 0.0);  // outside the grid box
-  c.x[6] = Vec3(-0.2, 0.001, 0.0);
-  const double skin = 0.0005;
-  NeighborList list;
-  list.build(c.x, c.r, skin, Vec3(0, 0, 0), Vec3(0.05, 0.05, 0.1));
-  std::set<std::pair<std::uint32_t, std::uint32_t>> expected, got;
-  for (std::uint32_t i = 0; i < c.x.size(); ++i) {
-    for (std::uint32_t j = i + 1; j < c.x.size(); ++j) {
-      const double reach = c.r[i] + c.r[j] + skin;
-      if ((c.x[i] - c.x[j]).squaredNorm() < reach * reach) expected.emplace(i, j);
-    }
-  }
-  for (std::size_t i = 0; i < list.particle_count(); ++i) {
-    for (std::uint32_t p = list.begin(i); p < list.end(i); ++p) {
-      EXPECT_EQ(list.first()[p], i);
-      if (p > list.begin(i)) {
-        EXPECT_LT(list.second()[p - 1], list.second()[p]);
+  const int threads_before = omp_get_max_threads();
+  for (const int count : {2000, 6000}) {
+    for (const int threads : {1, 2}) {
+      SCOPED_TRACE(testing::Message() << count << " particles, " << threads << " threads");
+      omp_set_num_threads(threads);
+      Cloud c = random_cloud(count, 7);
+      c.x[5] = Vec3(-0.2, 0.0, 0.0);  // outside the grid box
+      c.x[6] = Vec3(-0.2, 0.001, 0.0);
+      const double skin = 0.0005;
+      NeighborList list;
+      list.build(c.x, c.r, skin, Vec3(0, 0, 0), Vec3(0.05, 0.05, 0.1));
+      std::set<std::pair<std::uint32_t, std::uint32_t>> expected, got;
+      for (std::uint32_t i = 0; i < c.x.size(); ++i) {
+        for (std::uint32_t j = i + 1; j < c.x.size(); ++j) {
+          const double reach = c.r[i] + c.r[j] + skin;
+          if ((c.x[i] - c.x[j]).squaredNorm() < reach * reach) expected.emplace(i, j);
+        }
       }
-      got.emplace(static_cast<std::uint32_t>(i), list.second()[p]);
-    }
-  }
-  EXPECT_EQ(got, expected);
-  EXPECT_TRUE(got.count({5, 6}));
-  // Reverse index: every pair appears once, under its second member, in ascending first.
-  std::size_t reverse_total = 0;
-  for (std::size_t j = 0; j < list.particle_count(); ++j) {
-    for (std::uint32_t k = list.rbegin(j); k < list.rend(j); ++k) {
-      const std::uint32_t p = list.reverse_pairs()[k];
-      EXPECT_EQ(list.second()[p], j);
-      if (k > list.rbegin(j)) {
-        EXPECT_LT(list.first()[list.reverse_pairs()[k - 1]], list.first()[p]);
+      for (std::size_t i = 0; i < list.particle_count(); ++i) {
+        for (std::uint32_t p = list.begin(i); p < list.end(i); ++p) {
+          EXPECT_EQ(list.first()[p], i);
+          if (p > list.begin(i)) {
+            EXPECT_LT(list.second()[p - 1], list.second()[p]);
+          }
+          got.emplace(static_cast<std::uint32_t>(i), list.second()[p]);
+        }
       }
-      ++reverse_total;
+      EXPECT_EQ(got, expected);
+      EXPECT_TRUE(got.count({5, 6}));
+      // Reverse index: every pair appears once, under its second member, in ascending first.
+      std::size_t reverse_total = 0;
+      for (std::size_t j = 0; j < list.particle_count(); ++j) {
+        for (std::uint32_t k = list.rbegin(j); k < list.rend(j); ++k) {
+          const std::uint32_t p = list.reverse_pairs()[k];
+          EXPECT_EQ(list.second()[p], j);
+          if (k > list.rbegin(j)) {
+            EXPECT_LT(list.first()[list.reverse_pairs()[k - 1]], list.first()[p]);
+          }
+          ++reverse_total;
+        }
+      }
+      EXPECT_EQ(reverse_total, list.pair_count());
     }
   }
-  EXPECT_EQ(reverse_total, list.pair_count());
+  omp_set_num_threads(threads_before);
 }
 
 // Scenario: particles move by less, then by more than half the skin; the rebuild flag follows,

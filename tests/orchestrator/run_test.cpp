@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <thread>
 
+#include "support/csv.hpp"
 #include "support/process_runner.hpp"
 
 namespace bedsim::test {
@@ -127,6 +128,12 @@ TEST(BedsimRun, DemKilledMidRunResumesBitIdentical) {
   const ProcessResult resumed = run_process({bin("bedsim"), "resume", tmp.str("killed")}, 300);
   ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
   EXPECT_EQ(read_file(tmp.path() / "killed" / "series.csv"), read_file(tmp.path() / "ref" / "series.csv"));
+  // The hub's timings of the sitting leave out its first step, whose wait held the DEM's
+  // loading of the checkpoint (docs/outputs.md).
+  const std::string json = read_file(tmp.path() / "killed" / "run.json");
+  const double sitting = json_number(json, "coupling_steps_this_sitting");
+  EXPECT_GT(sitting, 1.0) << json;
+  EXPECT_EQ(json_number(json, "timed_coupling_steps"), sitting - 1.0) << json;
 }
 
 struct BadInput {
