@@ -527,7 +527,7 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
     const double D = ha + hb - np;
     if (D < 0.0) {
       ++stats.apart;
-      warm.hold.slip2 = 0.0;
+      warm.hold.slip2 = 0.0;  // apart: nothing to hold (whatever an old checkpoint's byte said)
       const Vec3& x = warm.x_body_a;
       out.normal = pa.rotation * n;
       out.overlap = D;

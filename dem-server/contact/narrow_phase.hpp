@@ -145,9 +145,10 @@ struct NarrowPhaseStats {
   }
 };
 
-/// One line for a log: how the calls were answered (held, from the last common normal, warm
-/// or cold midway solves, homotopy, fallback), as shares of all calls, and the Newton
-/// iterations per solve. "no calls" when there were none.
+/// One line for a log: how the calls were answered (the closed form, held, apart along the
+/// last separating direction, the last common normal, warm or cold midway solves, homotopy,
+/// fallback), as shares of all calls, and the Newton iterations per call that went to the
+/// midway solve. "contact solver: no calls" when there were none.
 std::string describe(const NarrowPhaseStats& s);
 
 /// Contact between particles A and B.

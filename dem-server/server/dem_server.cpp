@@ -97,6 +97,9 @@ class DemServer {
   /// The deepest contact overlap: warned once above 10 % of the smaller equal-volume radius,
   /// the run stopped above 30 % (docs/stability.md, "Watches").
   void watch_overlap();
+  /// At stop: where this sitting's DEM steps spent their time, how the contact solver answered,
+  /// and bedsim-dem's own time per coupling step (logs/dem.log).
+  void report_sitting() const;
   bool overlap_warned_ = false;
   /// The coupling limits on the mesh the fluid sent: warnings to the log and the hub; a hard
   /// limit stops the run before it starts.
@@ -136,28 +139,7 @@ int DemServer::run() {
           } else if (c.kind() == pb::Control::KIND_STOP) {
             send_ack(in_.sequence(), "stopping");
             spdlog::info("stop at step {}, t = {:.6g} s", step_, engine_->time());
-            {
-              const EngineCounters& k = engine_->counters();
-              const double total = k.seconds_pairs + k.seconds_particles + k.seconds_list +
-                                   k.seconds_integration;
-              const auto share = [total](double x) { return total > 0.0 ? 100.0 * x / total : 0.0; };
-              spdlog::info(
-                  "DEM steps of this sitting: {:.1f} s; pairs (box tests, contact solver, forces) "
-                  "{:.1f} %, particle pass (sums, walls, fluid forcing) {:.1f} %, list rebuilds "
-                  "{:.1f} % ({} builds), integration {:.1f} %",
-                  total, share(k.seconds_pairs), share(k.seconds_particles), share(k.seconds_list),
-                  k.list_builds, share(k.seconds_integration));
-              spdlog::info("{}", describe(k.narrow));
-              if (coupled_steps_ > 0) {
-                const double per = 1e3 / static_cast<double>(coupled_steps_);
-                spdlog::info(
-                    "coupling steps of this sitting: {}, {:.2f} ms each in bedsim-dem from the "
-                    "gas received to the particles sent: {:.2f} ms of DEM steps, {:.2f} ms of "
-                    "the rest (mapping, deposits, checks, sorts, messages)",
-                    coupled_steps_, coupled_seconds_ * per, coupled_dem_seconds_ * per,
-                    (coupled_seconds_ - coupled_dem_seconds_) * per);
-              }
-            }
+            report_sitting();
             return 0;
           } else {
             throw ServerError(pb::Error::CODE_BAD_MESSAGE, 3,
@@ -462,6 +444,7 @@ void DemServer::advance(const pb::FluidToParticle& gas) {
     e.fluid().active = true;
   }
   e.exchange().reset(e.size());
+  const auto steps_start = Clock::now();
   if (e.frozen()) {
     // Heat steps of at most safety / thermal_rate_max (the explicit limit, engine.hpp), in
     // whole DEM steps; the rate is that of the last evaluation (h A follows the gas slowly).
@@ -478,10 +461,9 @@ void DemServer::advance(const pb::FluidToParticle& gas) {
     for (std::uint64_t k = 0; k < n; ++k) e.frozen_step((k + 1) * m / n - k * m / n);
     frozen_seconds_ += static_cast<double>(m) * dt;
   } else {
-    const auto t0 = Clock::now();
     for (int s = 0; s < substeps_; ++s) e.step();
-    coupled_dem_seconds_ += std::chrono::duration<double>(Clock::now() - t0).count();
   }
+  coupled_dem_seconds_ += std::chrono::duration<double>(Clock::now() - steps_start).count();
   watch_numerics();
   if (!e.frozen()) watch_overlap();
   ++step_;
@@ -580,6 +562,27 @@ void DemServer::watch_speed(double fastest) const {
                   "reports",
                   p.id[worst], p.v[worst].norm(), p.x[worst].x(), p.x[worst].y(), p.x[worst].z(),
                   engine_->step_count(), engine_->time(), speed_bound_, case_.settings.dt));
+}
+
+void DemServer::report_sitting() const {
+  const EngineCounters& k = engine_->counters();
+  const double total = k.seconds_pairs + k.seconds_particles + k.seconds_list + k.seconds_integration;
+  const auto share = [total](double x) { return total > 0.0 ? 100.0 * x / total : 0.0; };
+  spdlog::info(
+      "DEM steps of this sitting: {:.1f} s; pairs (box tests, contact solver, forces) {:.1f} %, "
+      "particle pass (sums, walls, fluid forcing) {:.1f} %, list rebuilds {:.1f} % ({} builds), "
+      "integration {:.1f} %",
+      total, share(k.seconds_pairs), share(k.seconds_particles), share(k.seconds_list),
+      k.list_builds, share(k.seconds_integration));
+  spdlog::info("{}", describe(k.narrow));
+  if (coupled_steps_ == 0) return;
+  const double per = 1e3 / static_cast<double>(coupled_steps_);
+  spdlog::info(
+      "coupling steps of this sitting: {}, {:.2f} ms each in bedsim-dem from the gas received to "
+      "the particles sent: {:.2f} ms of DEM steps (full or frozen), {:.2f} ms of the rest "
+      "(mapping, deposits, checks, sorts, messages)",
+      coupled_steps_, coupled_seconds_ * per, coupled_dem_seconds_ * per,
+      (coupled_seconds_ - coupled_dem_seconds_) * per);
 }
 
 void DemServer::watch_numerics() const {
