@@ -288,6 +288,18 @@ bool take_held(const PairPotential& P, const Pose& pa, double tilt, HeldContact&
   return true;
 }
 
+// The slab between the two support planes normal to n (A's frame, unit): the normal, minus
+// the gap between the planes as the overlap (< 0: they leave a gap, and the pair is apart), and
+// the slab's midpoint on the line through x along n.
+void support_slab(const PairPotential& P, const Pose& pa, const Vec3& n, const Vec3& x,
+                  ContactPoint& out) {
+  const double ha = P.a.support_value(n), hb = P.b.support_value(-(P.rot.transpose() * n));
+  const double np = n.dot(P.pos);
+  out.normal = pa.rotation * n;
+  out.overlap = ha + hb - np;
+  out.point = pa.position + pa.rotation * (x + (0.5 * (ha - hb + np) - n.dot(x)) * n);
+}
+
 // Writes the contact from the midway point x (A's frame) with its evaluation e and returns the
 // status (touching: x is inside both). H (may be null): Hessians near x, for the ray casts and
 // to weigh the warm start.
@@ -320,10 +332,7 @@ ContactStatus finish(const PairPotential& P, const Pose& pa, const Vec3& x, doub
   if (!touching) {
     // The two support planes normal to n and the gap between them; n kept to show the pair
     // apart at the next steps without a solve while they still leave a gap.
-    const double ha = P.a.support_value(n), hb = P.b.support_value(-nb_body);
-    const double np = n.dot(P.pos);
-    out.overlap = ha + hb - np;
-    out.point = pa.position + pa.rotation * (x + (0.5 * (ha - hb + np) - n.dot(x)) * n);
+    support_slab(P, pa, n, x, out);
     warm.n_body_a = n;
     warm.normal_valid = false;
     warm.apart_valid = out.overlap < 0.0 ? 1 : 0;
@@ -521,17 +530,10 @@ ContactStatus particle_particle(const Shape& A, const Pose& pa, const Shape& B, 
   // showed it leave a gap (any direction with a gap proves it: a separating axis). The gap is
   // a lower bound on the distance, as the engine's clearance needs.
   if (warm.apart_valid == 1) {
-    const Vec3& n = warm.n_body_a;
-    const double ha = P.a.support_value(n), hb = P.b.support_value(-(P.rot.transpose() * n));
-    const double np = n.dot(P.pos);
-    const double D = ha + hb - np;
-    if (D < 0.0) {
+    support_slab(P, pa, warm.n_body_a, warm.x_body_a, out);
+    if (out.overlap < 0.0) {
       ++stats.apart;
       warm.hold.slip2 = 0.0;  // apart: nothing to hold (whatever an old checkpoint's byte said)
-      const Vec3& x = warm.x_body_a;
-      out.normal = pa.rotation * n;
-      out.overlap = D;
-      out.point = pa.position + pa.rotation * (x + (0.5 * (ha - hb + np) - n.dot(x)) * n);
       return ContactStatus::Separated;
     }
     warm.apart_valid = 0;
