@@ -290,6 +290,7 @@ int main(int argc, char** argv) {
     t.last.seconds_list -= before.seconds_list;
     t.last.seconds_pairs -= before.seconds_pairs;
     t.last.seconds_particles -= before.seconds_particles;
+    t.last.list_builds -= before.list_builds;
     t.contacts_per_particle = static_cast<double>(contacts) / steps / static_cast<double>(e.size());
     t.pairs_per_particle = static_cast<double>(e.counters().pairs) / static_cast<double>(e.size());
     t.box_per_particle = static_cast<double>(box) / steps / static_cast<double>(e.size());
@@ -306,41 +307,26 @@ int main(int argc, char** argv) {
   };
   const EngineCounters& last = cold.last;
   const NarrowPhaseStats& nc = last.narrow;
-  auto share = [&](std::uint64_t k) {
-    return nc.calls > 0 ? 100.0 * static_cast<double>(k) / static_cast<double>(nc.calls) : 0.0;
-  };
-  const double total = last.seconds_integration + last.seconds_list + last.seconds_pairs + last.seconds_particles;
+  const double flat = nc.calls > 0 ? 100.0 * static_cast<double>(nc.flat) / static_cast<double>(nc.calls) : 0.0;
   std::cout << fmt::format(
       "scene {} ({} particles, {} {:.3f} s, then max speed {:.3g} m/s), {} threads, {} "
       "steps x {} repeats\n"
       "  particle-steps/s (median)     {:.4g}\n"
       "  contact evaluations/s         {:.4g}   ({:.2f} touching contacts per particle, incl. walls)\n"
-      "  narrow-phase calls/s          {:.4g}   (held or solved)\n"
+      "  narrow-phase calls/s          {:.4g}   (held, shown apart or solved)\n"
       "  list pairs per particle       {:.2f}; box tests per particle-step {:.2f}; list rebuilt {} "
       "times in the last repeat\n"
-      "  time shares: pairs (box test + narrow phase + force) {:.1f} %, particle pass (sums, "
-      "walls) {:.1f} %, list rebuilds {:.1f} %, integration {:.1f} %\n"
+      "  time shares, last repeat: {}\n"
       "  memory per particle           {} bytes\n"
       "  narrow phase: fallbacks {}, failures {} (cumulative in the last repeat)\n"
-      "  narrow phase, last repeat: {} calls; held from the last solve {:.1f} %, apart along "
-      "the last separating direction {:.1f} %, common normal from the last step {:.1f} %, "
-      "midway warm {:.1f} % and cold {:.1f} % ({:.2f} Newton "
-      "iterations per converged one), homotopy {}; flat {:.1f} %\n",
+      "  narrow phase, last repeat: {}; flat {:.1f} %\n",
       scene, settled.particles.size(), dump_file.empty() ? "poured for" : "from the dump, at",
       extras["settle_time"], extras["settle_max_speed"], threads,
       steps, repeats,
       median(cold.rates), median(cold.contact_rates), cold.contacts_per_particle,
       median(cold.narrow_rates), cold.pairs_per_particle, cold.box_per_particle, cold.builds,
-      100.0 * last.seconds_pairs / total, 100.0 * last.seconds_particles / total,
-      100.0 * last.seconds_list / total, 100.0 * last.seconds_integration / total, cold.memory,
-      last.narrow.fallback, last.narrow.failures, nc.calls, share(nc.held), share(nc.apart),
-      share(nc.common_normal_warm),
-      share(nc.converged_warm), share(nc.converged_cold),
-      nc.converged_warm + nc.converged_cold > 0
-          ? static_cast<double>(nc.iterations) /
-                static_cast<double>(nc.converged_warm + nc.converged_cold)
-          : 0.0,
-      nc.homotopy, share(nc.flat));
+      describe_times(last), cold.memory, last.narrow.fallback, last.narrow.failures,
+      describe(nc), flat);
   if (with_heat) {
     const double off = median(cold.rates), on = median(hot.rates);
     std::cout << fmt::format(

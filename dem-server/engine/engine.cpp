@@ -7,6 +7,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include <fmt/format.h>
+
 #include "contact/obb.hpp"
 #include "contact/wall_contact.hpp"
 #include "engine/rigid_body.hpp"
@@ -375,6 +377,17 @@ void Engine::compute_forces(bool rebuild) {
   counters_.seconds_pairs += t2 - t1;
   counters_.seconds_particles += omp_get_wtime() - t2;
   forces_ready_ = true;
+}
+
+std::string describe_times(const EngineCounters& k) {
+  const double total = k.seconds_pairs + k.seconds_particles + k.seconds_list + k.seconds_integration;
+  const auto share = [total](double x) { return total > 0.0 ? 100.0 * x / total : 0.0; };
+  return fmt::format(
+      "DEM steps {:.1f} s: pairs (box tests, contact solver, forces) {:.1f} %, particle pass "
+      "(sums, walls, fluid forcing) {:.1f} %, list rebuilds {:.1f} % ({} builds), integration "
+      "{:.1f} %",
+      total, share(k.seconds_pairs), share(k.seconds_particles), share(k.seconds_list),
+      k.list_builds, share(k.seconds_integration));
 }
 
 void Engine::rebuild_list() {
@@ -1037,8 +1050,10 @@ double Engine::gravitational_energy() const {
 double Engine::spring_energy() const {
   double e = 0.0;
   const ContactLaw& pp = settings_.particle_particle;
-  for (std::size_t p = 0; p < pair_result_.size(); ++p) {
-    if (!pair_state_[p].touching) continue;
+  // The results are those of the pairs whose touching flag the last pair pass set (the
+  // others may hold another list's entries).
+  for (std::size_t p = 0; p < pair_result_.size() && p < pair_touching_.size(); ++p) {
+    if (!pair_touching_[p]) continue;
     if (clumps_) {
       for (const SubSpring& s : sub_springs_[p]) {
         e += 0.5 * pp.k_n * s.overlap * s.overlap + 0.5 * pp.k_t * s.xi.squaredNorm();

@@ -133,6 +133,10 @@ struct EngineCounters {
   double seconds_particles = 0.0;     // particle pass: sums, walls, fluid forcing
 };
 
+/// One line for a log: the wall time of the counted DEM steps and its shares (pairs, particle
+/// pass, list rebuilds with their count, integration), from the cumulative counters.
+std::string describe_times(const EngineCounters& k);
+
 class Engine {
  public:
   Engine(std::vector<Material> materials, std::vector<ParticleType> types,

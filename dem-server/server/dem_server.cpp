@@ -565,16 +565,8 @@ void DemServer::watch_speed(double fastest) const {
 }
 
 void DemServer::report_sitting() const {
-  const EngineCounters& k = engine_->counters();
-  const double total = k.seconds_pairs + k.seconds_particles + k.seconds_list + k.seconds_integration;
-  const auto share = [total](double x) { return total > 0.0 ? 100.0 * x / total : 0.0; };
-  spdlog::info(
-      "DEM steps of this sitting: {:.1f} s; pairs (box tests, contact solver, forces) {:.1f} %, "
-      "particle pass (sums, walls, fluid forcing) {:.1f} %, list rebuilds {:.1f} % ({} builds), "
-      "integration {:.1f} %",
-      total, share(k.seconds_pairs), share(k.seconds_particles), share(k.seconds_list),
-      k.list_builds, share(k.seconds_integration));
-  spdlog::info("{}", describe(k.narrow));
+  spdlog::info("this sitting's {}", describe_times(engine_->counters()));
+  spdlog::info("{}", describe(engine_->counters().narrow));
   if (coupled_steps_ == 0) return;
   const double per = 1e3 / static_cast<double>(coupled_steps_);
   spdlog::info(

@@ -1,5 +1,6 @@
 // The top view an infrared camera over the bed sees (MODEL.md 7.1; docs/validation.md):
-// surface_view and top_surface_height against analytic silhouettes and heights.
+// surface_view and top_surface_height against analytic silhouettes and heights; and the line
+// the logs and the bench give of where the DEM steps' time went.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -152,6 +153,21 @@ TEST(PackingFraction, SimpleCubicLatticeIsPiOverSix) {
     c.add_particle(0, e.particles().x[i], Quat::Identity(), Vec3::Zero(), Vec3::Zero(), 300.0);
   }
   EXPECT_NEAR(packing_fraction(c), M_PI / 6.0 * (0.02 * 0.02) / (M_PI * 0.01 * 0.01), 1e-12);
+}
+
+TEST(DescribeTimes, GivesTheTotalAndEachPhasesShare) {
+  EngineCounters k;
+  k.seconds_pairs = 6.0;
+  k.seconds_particles = 2.0;
+  k.seconds_list = 1.5;
+  k.seconds_integration = 0.5;
+  k.list_builds = 42;
+  const std::string line = describe_times(k);
+  for (const char* part : {"DEM steps 10.0 s", "forces) 60.0 %", "fluid forcing) 20.0 %",
+                           "list rebuilds 15.0 % (42 builds)", "integration 5.0 %"}) {
+    EXPECT_NE(line.find(part), std::string::npos) << part << " not in: " << line;
+  }
+  EXPECT_NE(describe_times(EngineCounters{}).find("DEM steps 0.0 s"), std::string::npos);
 }
 
 }  // namespace
