@@ -279,6 +279,20 @@ constexpr std::size_t kParallelParticles = 512;
 // The share of a measured gap a pair's clearance keeps (the rest absorbs round-off in the gap
 // and in the sweeps).
 constexpr double kGapShare = 0.999;
+// The pair pass asks for the records of the pair this many places ahead (prefetch_record):
+// in a bed whose pair records outgrow the caches (108,000 particles: 450 MB) the pass waited
+// on them, and the writes of its results on a read of their lines first (docs/performance.md,
+// "Pair records fetched ahead"). 4 to 16 time alike.
+constexpr std::uint32_t kFetchAhead = 8;
+// A hint to bring every cache line of `record` into the cache for writing (no effect on any
+// result).
+template <class T>
+inline void prefetch_record(const T& record) {
+  constexpr std::size_t kCacheLine = 64;
+  const char* at = reinterpret_cast<const char*>(&record);
+  for (std::size_t b = 0; b < sizeof(T); b += kCacheLine) __builtin_prefetch(at + b, 1);
+  __builtin_prefetch(at + sizeof(T) - 1, 1);  // the last line, where the record straddles one
+}
 }  // namespace
 
 void Engine::step() {
@@ -425,6 +439,7 @@ void Engine::pair_pass() {
   const HeatSettings& heat = settings_.heat;
   const bool conduct = heat.enabled && heat.particle_particle;
   const auto& second = list_.second();
+  const std::size_t pairs = list_.pair_count();
   std::uint64_t box_tests = 0, narrow_calls = 0, contacts = 0;
   const std::size_t threads = static_cast<std::size_t>(omp_get_max_threads());
   if (thread_stats_.size() < threads) thread_stats_.resize(threads);
@@ -457,6 +472,10 @@ void Engine::pair_pass() {
       const Pose pose_i{p_.x[i], p_.R[i]};
       for (std::uint32_t p = list_.begin(i); p < list_.end(i); ++p) {
         const std::uint32_t j = second[p];
+        if (p + kFetchAhead < pairs) {
+          prefetch_record(pair_state_[p + kFetchAhead]);
+          prefetch_record(pair_result_[p + kFetchAhead]);
+        }
         const ParticleType& tj = types_[p_.type[j]];
         PairState& ps = pair_state_[p];
         PairResult& pr = pair_result_[p];
