@@ -41,19 +41,38 @@ inline double holzer_sommerfeld_cd(double Re_p, double phi, double phi_perp) {
          3.0 / (std::sqrt(Re_p) * std::pow(phi, 0.75)) + holzer_sommerfeld_newton(phi) / phi_perp;
 }
 
+/// The factors of Holzer & Sommerfeld's C_d that depend on the sphericity phi alone, taken once
+/// per particle type rather than for every particle at every step (a logarithm and three
+/// powers of a constant; docs/performance.md, "The drag's shape factors taken once").
+struct DragShape {
+  double sqrt_phi = 1.0;  ///< sqrt(phi)
+  double phi_3_4 = 1.0;   ///< phi^(3/4)
+  double newton = 0.42;   ///< holzer_sommerfeld_newton(phi)
+  DragShape() = default;
+  explicit DragShape(double phi)
+      : sqrt_phi(std::sqrt(phi)), phi_3_4(std::pow(phi, 0.75)),
+        newton(holzer_sommerfeld_newton(phi)) {}
+};
+
 /// The drag coefficient beta (N s/m) with F_d = beta (u - v). [in] rho (kg/m^3), mu (Pa s),
-/// eps (voidage), slip = |u - v| (m/s), d_p (m), phi, phi_perp (-), A_ref (m^2).
-/// Written as C_d |u - v| so that slip -> 0 is finite (Stokes-like limit).
-inline double drag_beta(double rho, double mu, double eps, double slip, double d_p, double phi,
-                        double phi_perp, double A_ref) {
+/// eps (voidage), slip = |u - v| (m/s), d_p (m), the shape's factors, phi_perp (-), A_ref
+/// (m^2). Written as C_d |u - v| so that slip -> 0 is finite (Stokes-like limit).
+inline double drag_beta(double rho, double mu, double eps, double slip, double d_p,
+                        const DragShape& shape, double phi_perp, double A_ref) {
   const double nu_scale = mu / (rho * d_p * eps);  // |u - v| / Re_p, m/s
   const double Re_p = slip / nu_scale;
   // C_d |u - v| term by term (Holzer & Sommerfeld with Re_p = slip / nu_scale).
-  const double cd_slip = (8.0 / std::sqrt(phi_perp) + 16.0 / std::sqrt(phi)) * nu_scale +
-                         3.0 / std::pow(phi, 0.75) * std::sqrt(slip * nu_scale) +
-                         holzer_sommerfeld_newton(phi) / phi_perp * slip;
+  const double cd_slip = (8.0 / std::sqrt(phi_perp) + 16.0 / shape.sqrt_phi) * nu_scale +
+                         3.0 / shape.phi_3_4 * std::sqrt(slip * nu_scale) +
+                         shape.newton / phi_perp * slip;
   const double gamma = di_felice_gamma(Re_p);
   return 0.5 * rho * std::pow(eps, 1.0 - gamma) * cd_slip * A_ref;
+}
+
+/// The same for sphericity phi (-).
+inline double drag_beta(double rho, double mu, double eps, double slip, double d_p, double phi,
+                        double phi_perp, double A_ref) {
+  return drag_beta(rho, mu, eps, slip, d_p, DragShape(phi), phi_perp, A_ref);
 }
 
 }  // namespace bedsim::dem

@@ -56,6 +56,7 @@ Engine::Engine(std::vector<Material> materials, std::vector<ParticleType> types,
     t.inv_inertia = t.inertia.cwiseInverse();
     t.isotropic = t.inertia.maxCoeff() - t.inertia.minCoeff() <= 1e-12 * t.inertia.maxCoeff();
     t.equivalent_radius = 0.5 * t.shape.equivalent_diameter();
+    t.drag = DragShape(t.shape.sphericity());
     if (t.clump.active()) {
       t.bounding_radius = t.clump.bounding_radius();
       t.half_extents = t.clump.half_extents();
@@ -1009,7 +1010,7 @@ void Engine::fluid_forcing(std::size_t i, Vec3& F, double& q_conv) {
     const double A_ref = fluid_.drag_area == DragReferenceArea::Projected
                              ? area
                              : 0.25 * M_PI * d_p * d_p;
-    beta = drag_beta(rho, mu, eps, slip, d_p, phi, phi_perp, A_ref);
+    beta = drag_beta(rho, mu, eps, slip, d_p, t.drag, phi_perp, A_ref);
   }
   const Vec3 F_b = fluid_.buoyancy ? Vec3(-shape.volume() * rho * settings_.gravity)
                                    : Vec3(Vec3::Zero());

@@ -10,6 +10,7 @@
 #include "contact/force_law.hpp"
 #include "contact/multisphere.hpp"
 #include "contact/narrow_phase.hpp"
+#include "coupling/drag.hpp"
 #include "engine/math.hpp"
 #include "shape/superellipsoid.hpp"
 
@@ -46,6 +47,7 @@ struct ParticleType {
   double bounding_radius = 0.0;        // m, of the contact geometry
   Vec3 half_extents = Vec3::Zero();    // m, body-frame box of the contact geometry
   double equivalent_radius = 0.0;      // r = d_p / 2, m
+  DragShape drag;                      // the drag's factors of the shape's sphericity
   bool sphere = false;
   /// Equal principal moments (a sphere, a superball): omega = L / I in every frame, and the
   /// drift's free rotation is one exact step (drift_isotropic).

@@ -48,5 +48,30 @@ TEST(Drag, BetaLimitsAndValue) {
   EXPECT_NEAR(drag_beta(rho, mu, eps, slip, d, phi, phi_perp, Ap), expected, 1e-12 * expected);
 }
 
+// Scenario: the engine takes the factors of the sphericity once per particle type
+// (DragShape) and reuses them for every slip, voidage and orientation; beta must still be
+// 1/2 rho eps^(1-gamma) C_d A |u - v| with Holzer & Sommerfeld's C_d of that sphericity, from
+// creeping flow to Re_p ~ 1e3, for shapes from a sphere to the paper's pellets (phi ~ 0.8)
+// and flatter.
+TEST(Drag, ShapeFactorsTakenOnceGiveHolzerSommerfeld) {
+  const double rho = 0.83, mu = 2.4e-5, d = 3.9e-3;
+  for (double phi : {1.0, 0.874, 0.6}) {
+    const DragShape shape(phi);
+    for (double phi_perp : {phi, 0.5 * (1.0 + phi), 1.2}) {
+      for (double eps : {0.4, 0.7, 0.99}) {
+        for (double slip : {1e-3, 0.1, 1.0, 8.0}) {
+          const double A = M_PI * d * d / 4.0 / phi_perp;
+          const double Re = rho * d * eps * slip / mu;
+          const double expected = 0.5 * rho * std::pow(eps, 1.0 - di_felice_gamma(Re)) *
+                                  holzer_sommerfeld_cd(Re, phi, phi_perp) * A * slip;
+          EXPECT_NEAR(drag_beta(rho, mu, eps, slip, d, shape, phi_perp, A), expected,
+                      1e-12 * expected)
+              << "phi " << phi << " phi_perp " << phi_perp << " eps " << eps << " slip " << slip;
+        }
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace bedsim::dem
