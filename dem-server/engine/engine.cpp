@@ -283,8 +283,13 @@ constexpr double kGapShare = 0.999;
 // The pair pass asks for the records of the pair this many places ahead (prefetch_record):
 // in a bed whose pair records outgrow the caches (108,000 particles: 450 MB) the pass waited
 // on them, and the writes of its results on a read of their lines first (docs/performance.md,
-// "Pair records fetched ahead"). 4 to 16 time alike.
+// "Pair records fetched ahead"). 4 to 16 time alike. Where the records and results of all
+// pairs take less than kFetchAheadBytes they stay in the caches, and the hints' instructions
+// only cost (4-8 % of the cheap sphere pairs' step of the peer benchmark, 3000 spheres, 1
+// thread); the 3000-cylinder fixed bed (16 MB) gains nothing, its 12,000-cylinder tiling
+// (65 MB) 1.2x.
 constexpr std::uint32_t kFetchAhead = 8;
+constexpr std::size_t kFetchAheadBytes = std::size_t{32} << 20;
 // A hint to bring every cache line of `record` into the cache for writing (no effect on any
 // result).
 template <class T>
@@ -441,6 +446,7 @@ void Engine::pair_pass() {
   const bool conduct = heat.enabled && heat.particle_particle;
   const auto& second = list_.second();
   const std::size_t pairs = list_.pair_count();
+  const bool fetch_ahead = pairs * (sizeof(PairState) + sizeof(PairResult)) > kFetchAheadBytes;
   std::uint64_t box_tests = 0, narrow_calls = 0, contacts = 0;
   const std::size_t threads = static_cast<std::size_t>(omp_get_max_threads());
   if (thread_stats_.size() < threads) thread_stats_.resize(threads);
@@ -473,7 +479,7 @@ void Engine::pair_pass() {
       const Pose pose_i{p_.x[i], p_.R[i]};
       for (std::uint32_t p = list_.begin(i); p < list_.end(i); ++p) {
         const std::uint32_t j = second[p];
-        if (p + kFetchAhead < pairs) {
+        if (fetch_ahead && p + kFetchAhead < pairs) {
           prefetch_record(pair_state_[p + kFetchAhead]);
           prefetch_record(pair_result_[p + kFetchAhead]);
         }

@@ -51,8 +51,7 @@ TEST(Drag, BetaLimitsAndValue) {
 // Scenario: the engine takes the factors of the sphericity once per particle type
 // (DragShape) and reuses them for every slip, voidage and orientation; beta must still be
 // 1/2 rho eps^(1-gamma) C_d A |u - v| with Holzer & Sommerfeld's C_d of that sphericity, from
-// creeping flow to Re_p ~ 1e3, for shapes from a sphere to the paper's pellets (phi ~ 0.8)
-// and flatter.
+// creeping flow to Re_p ~ 1e3, for sphericities from a sphere's to well below a pellet's.
 TEST(Drag, ShapeFactorsTakenOnceGiveHolzerSommerfeld) {
   const double rho = 0.83, mu = 2.4e-5, d = 3.9e-3;
   for (double phi : {1.0, 0.874, 0.6}) {
