@@ -451,7 +451,7 @@ void Engine::pair_pass() {
   const std::size_t threads = static_cast<std::size_t>(omp_get_max_threads());
   if (thread_stats_.size() < threads) thread_stats_.resize(threads);
   if (clumps_ && sub_scratch_.size() < threads) sub_scratch_.resize(threads);
-  if (clumps_ && sub_springs_.size() != list_.pair_count()) sub_springs_.resize(list_.pair_count());
+  if (clumps_ && sub_springs_.size() != pairs) sub_springs_.resize(pairs);
 
   // Each thread takes one contiguous share of the particles, the same from step to step: in a
   // bed sorted in space (sort_spatially) that is one region, whose particles and pairs stay in
@@ -603,7 +603,7 @@ void Engine::pair_pass() {
     thread_stats_[t].add(stats);
   }
   if (team > 1) balance_split(n);
-  counters_.pairs = list_.pair_count();
+  counters_.pairs = pairs;
   counters_.box_tests = box_tests;
   counters_.narrow_calls = narrow_calls;
   counters_.contacts = contacts;
