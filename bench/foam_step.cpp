@@ -12,12 +12,9 @@
 //   build/bin/foam_step --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <algorithm>
 #include <chrono>
-#include <fstream>
 #include <map>
 #include <memory>
-#include <sstream>
 #include <string>
-#include <unistd.h>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -70,43 +67,6 @@ struct Session {
   std::uint64_t step = 0;
   double dt = 0.0;
 };
-
-// CPU time (user + system) of a process and all its descendants, s: bedsimFoam, or mpirun
-// with its daemon and ranks (which run in process groups of their own). Robust against a
-// machine shared with other work, unlike wall time.
-double tree_cpu_seconds(pid_t root) {
-  std::map<long, long> parent;
-  std::map<long, double> ticks;
-  for (const auto& entry : fs::directory_iterator("/proc")) {
-    const std::string name = entry.path().filename().string();
-    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
-    std::ifstream in(entry.path() / "stat");
-    std::string text;
-    std::getline(in, text);
-    const std::size_t close = text.rfind(')');
-    if (close == std::string::npos) continue;
-    std::istringstream fields(text.substr(close + 2));
-    std::string state, skip;
-    long ppid = 0;
-    fields >> state >> ppid;
-    for (int i = 0; i < 9; ++i) fields >> skip;  // pgrp .. cmajflt
-    double utime = 0.0, stime = 0.0;
-    fields >> utime >> stime;
-    const long pid = std::stol(name);
-    parent[pid] = ppid;
-    ticks[pid] = utime + stime;
-  }
-  double sum = 0.0;
-  for (const auto& [pid, t] : ticks) {
-    for (long p = pid; p > 1; p = parent.count(p) ? parent[p] : 0) {
-      if (p == root) {
-        sum += t;
-        break;
-      }
-    }
-  }
-  return sum / static_cast<double>(::sysconf(_SC_CLK_TCK));
-}
 
 std::map<std::string, std::unique_ptr<Session>>& sessions() {
   static std::map<std::string, std::unique_ptr<Session>> all;

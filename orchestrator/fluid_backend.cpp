@@ -82,6 +82,51 @@ void set_block_cells(const fs::path& dict, const std::array<int, 3>& cells) {
   if (!o) throw std::runtime_error(fmt::format("fluid.openfoam.cells: cannot write {}", dict.string()));
 }
 
+// The template's numberOfSubdomains, or 0 when it has no decomposeParDict or the entry cannot be
+// read ("numberOfSubdomains N;" outside comments; scanned by hand, as above).
+int template_subdomains(const fs::path& dict) {
+  std::ifstream in(dict);
+  if (!in) return 0;
+  std::string line;
+  while (std::getline(in, line)) {
+    const std::size_t comment = line.find("//");
+    if (comment != std::string::npos) line.erase(comment);
+    std::istringstream words(line);
+    std::string key, value;
+    if (!(words >> key) || key != "numberOfSubdomains" || !(words >> value)) continue;
+    if (!value.empty() && value.back() == ';') value.pop_back();
+    if (value.empty() || value.find_first_not_of("0123456789") != std::string::npos) return 0;
+    return std::stoi(value);
+  }
+  return 0;
+}
+
+// fluid.openfoam.processes: decomposePar needs numberOfSubdomains equal to the ranks. A template
+// whose decomposeParDict says so is kept as it is; otherwise the prepared case gets one that cuts
+// the mesh into N slabs along z (OpenFOAM's simple method), the flow direction of bedsim's cases
+// (the inlet at the bottom: fluid.openfoam.inlet_velocity is along +z).
+void fit_decomposition(const fs::path& dict, int processes) {
+  const int found = template_subdomains(dict);
+  if (found == processes) return;
+  std::ofstream o(dict, std::ios::trunc);
+  o << "/*--------------------------------*- C++ -*----------------------------------*\\\n"
+    << fmt::format("  Written by bedsim: fluid.openfoam.processes = {} ", processes)
+    << (found > 0 ? fmt::format("(the template's numberOfSubdomains is {})", found)
+                  : std::string("(the template has no numberOfSubdomains)"))
+    << ".\n  Slabs along z; for another cut give the template a decomposeParDict of "
+    << processes << " subdomains.\n"
+    << "\\*---------------------------------------------------------------------------*/\n"
+       "FoamFile\n{\n    version     2.0;\n    format      ascii;\n    class       "
+       "dictionary;\n    location    \"system\";\n    object      decomposeParDict;\n}\n\n"
+    << fmt::format("numberOfSubdomains  {};\n\nmethod          simple;\n\ncoeffs\n{{\n    n"
+                   "           (1 1 {});\n}}\n",
+                   processes, processes);
+  if (!o) {
+    throw std::runtime_error(
+        fmt::format("fluid.openfoam.processes: cannot write {}", dict.string()));
+  }
+}
+
 }  // namespace
 
 FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
@@ -139,6 +184,7 @@ FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
       if (s.openfoam_cells[0] > 0) set_block_cells(foam / "system" / "blockMeshDict", s.openfoam_cells);
       run_utility({"blockMesh"}, foam, run / "logs" / "blockMesh.log");
       if (s.openfoam_processes > 1) {
+        fit_decomposition(foam / "system" / "decomposeParDict", s.openfoam_processes);
         run_utility({"decomposePar", "-force"}, foam, run / "logs" / "decomposePar.log");
       }
     }

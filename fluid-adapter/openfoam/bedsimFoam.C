@@ -54,6 +54,7 @@ Usage
 #include <malloc.h>
 #include <string>
 #include <unistd.h>
+#include <zmq.h>
 
 #include "bedsim/wire/channel.hpp"
 #include "bedsim/wire/error.hpp"
@@ -71,6 +72,7 @@ Usage
 #include "stepDiagnostics.H"
 #include "checkpoint.H"
 #include "meshDescription.H"
+#include "rankWake.H"
 
 // * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * //
 
@@ -231,6 +233,9 @@ int runSolver(Foam::argList& args)
             Info<< "Mesh accepted: " << reply.ack().what() << nl << endl;
         }
 
+        // The other ranks sleep while the DEM steps (rankWake.H)
+        rankWake wake;
+
         // The coupling loop
         bool started = resume;
         label lastStep = resume ? resumeState.step : -1;
@@ -337,6 +342,8 @@ int runSolver(Foam::argList& args)
                 }
             }
 
+            wake.wake();
+            wake.wait();
             Pstream::scatter(action);
 
             if (action == actStop)

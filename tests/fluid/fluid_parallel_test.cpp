@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -114,6 +115,39 @@ TEST(FluidParallel, TwoRanksReachTheSerialSteadyState) {
                 std::fabs(p / s - 1.0));
     EXPECT_NEAR(p, s, 1e-6 * std::fabs(s)) << key;
   }
+}
+
+TEST(FluidParallel, OtherRanksSleepWhileTheDemSteps) {
+  // Scenario: bedsimFoam on two ranks has answered a coupling step and waits for the next,
+  // which the DEM (here the dummy) takes 1.5 s to send. Only the master waits on the hub;
+  // the other rank would wait in the master's next scatter, where Open MPI polls (with
+  // mpi_yield_when_idle, a sched_yield loop: about a core's time, the core the DEM's threads
+  // want). It must sleep instead (rankWake.H): the job's processes (mpirun, its daemon, both
+  // ranks) take under a tenth of a core over the wait, against about one spinning. Then
+  // the next step is answered as usual.
+  BEDSIM_REQUIRE_FOAM();
+  ScratchDir scratch;
+  FoamCase foam_case(scratch.path(), "demo", CaseSettings{});
+  foam_case.block_mesh();
+  foam_case.decompose();
+  DemDummy dem(scratch.path());
+  auto fluid = start_bedsim_foam(foam_case, dem, 2);
+  dem.handshake();
+  dem.step(uniform_input(dem.cells(), 0, 0.0, kVoidage));
+  dem.step(uniform_input(dem.cells(), 1, 1e-3, kVoidage));
+
+  constexpr double kWait = 1.5;  // s
+  const double cpu_before = tree_cpu_seconds(fluid->pid());
+  std::this_thread::sleep_for(std::chrono::duration<double>(kWait));
+  const double cpu = tree_cpu_seconds(fluid->pid()) - cpu_before;
+  std::printf("CPU of the 2-rank job over a %.1f s wait: %.3f s\n", kWait, cpu);
+  EXPECT_LT(cpu, 0.1 * kWait) << "the ranks spin while the DEM steps";
+
+  const pb::FluidToParticle out = dem.step(uniform_input(dem.cells(), 2, 2e-3, kVoidage));
+  EXPECT_EQ(out.step(), 2U);
+  EXPECT_EQ(static_cast<std::size_t>(out.velocity_size()), 3 * dem.cells());
+  dem.control(pb::Control::KIND_STOP);
+  EXPECT_EQ(fluid->wait(milliseconds(60000)), std::optional<int>(0)) << fluid->log();
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <optional>
 #include <spawn.h>
 #include <sstream>
@@ -381,6 +382,43 @@ inline std::unique_ptr<Child> start_bedsim_foam(const FoamCase& foam_case, const
 }
 
 /// A ParticleToFluid with every array sized for `cells` and zero exchange.
+// CPU time (user + system) of a process and all its descendants, s (read from /proc):
+// bedsimFoam, or mpirun with its daemon and ranks (which run in process groups of their own).
+// Robust against a machine shared with other work, unlike wall time.
+inline double tree_cpu_seconds(pid_t root) {
+  std::map<long, long> parent;
+  std::map<long, double> ticks;
+  for (const auto& entry : fs::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream in(entry.path() / "stat");
+    std::string text;
+    std::getline(in, text);
+    const std::size_t close = text.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream fields(text.substr(close + 2));
+    std::string state, skip;
+    long ppid = 0;
+    fields >> state >> ppid;
+    for (int i = 0; i < 9; ++i) fields >> skip;  // pgrp .. cmajflt
+    double utime = 0.0, stime = 0.0;
+    fields >> utime >> stime;
+    const long pid = std::stol(name);
+    parent[pid] = ppid;
+    ticks[pid] = utime + stime;
+  }
+  double sum = 0.0;
+  for (const auto& [pid, t] : ticks) {
+    for (long p = pid; p > 1; p = parent.count(p) ? parent[p] : 0) {
+      if (p == root) {
+        sum += t;
+        break;
+      }
+    }
+  }
+  return sum / static_cast<double>(::sysconf(_SC_CLK_TCK));
+}
+
 inline pb::ParticleToFluid uniform_input(std::size_t cells, std::uint64_t step, double time,
                                          double voidage) {
   pb::ParticleToFluid input;

@@ -124,5 +124,60 @@ TEST(BedsimRunOpenFoam, CellsKeyRewritesAOneBlockMeshAndRefusesOthers) {
   EXPECT_NE(bad.output.find("5 hex blocks"), std::string::npos) << bad.output;
 }
 
+// Scenario: fluid.openfoam.processes, the demo's gas on MPI ranks under the orchestrator
+// (decomposePar, mpirun, bedsimFoam -parallel) against the same case serially, 0.01 s of
+// heating (100 coupling steps). With 2 ranks the template's decomposeParDict (2 subdomains) is
+// used as it is; with 3 the prepared case gets one of 3 slabs along z. Expectations: both finish,
+// with as many processor directories as ranks, and their series agree with the serial run's to
+// the solvers' tolerances: the mean particle temperature to 1e-9 relative, the convective heat
+// rate to 1e-6 and the gas's pressure drop to 1e-4 (GAMG's smoothing and agglomeration depend on
+// the cut, and the first PISO corrector solves the pressure only to relTol 0.01: the drop, some
+// 215 Pa, differed by up to 3.5e-6 relative on 3 ranks, the heat rate by 7e-8, the mean
+// temperature by 1e-11, when this test was written).
+TEST(BedsimRunOpenFoam, GasOnSeveralRanksAgreesWithTheSerialRun) {
+  if (!have_openfoam()) GTEST_SKIP() << "bedsimFoam not built";
+  TempDir tmp;
+  const auto run = [&](int processes) {
+    const std::string out = tmp.str("run" + std::to_string(processes));
+    const ProcessResult r = run_process(
+        {bin("bedsim"), "run", source("cases/demo/demo.toml"), "--out", out, "--fluid", "openfoam",
+         "--set", "run.end_time=0.01", "--set", "run.output_interval=0.002", "--set",
+         "run.snapshot_interval=0", "--set",
+         "fluid.openfoam.processes=" + std::to_string(processes)},
+        600);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    return read_csv(fs::path(out) / "series.csv");
+  };
+  const Csv serial = run(1);
+  const Csv two = run(2);
+  const Csv three = run(3);
+  const fs::path foam2 = tmp.path() / "run2" / "fluid" / "openfoam";
+  const fs::path foam3 = tmp.path() / "run3" / "fluid" / "openfoam";
+  EXPECT_EQ(read_file(foam2 / "system" / "decomposeParDict"),
+            read_file(fs::path(source("cases/demo/openfoam/system/decomposeParDict"))));
+  const std::string dict3 = read_file(foam3 / "system" / "decomposeParDict");
+  EXPECT_NE(dict3.find("numberOfSubdomains  3;"), std::string::npos) << dict3;
+  EXPECT_NE(dict3.find("(1 1 3)"), std::string::npos) << dict3;
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_TRUE(fs::is_directory(foam3 / ("processor" + std::to_string(k)))) << k;
+  }
+  EXPECT_FALSE(fs::exists(foam3 / "processor3"));
+  EXPECT_FALSE(fs::exists(foam2 / "processor2"));
+
+  ASSERT_GE(serial.rows, 5u);
+  for (const Csv* ranks : {&two, &three}) {
+    ASSERT_EQ(ranks->rows, serial.rows);
+    for (std::size_t i = 0; i < serial.rows; ++i) {
+      const auto near = [&](const char* key, double rel) {
+        const double a = serial[key][i], b = (*ranks)[key][i];
+        EXPECT_NEAR(b, a, rel * std::fabs(a)) << key << ", row " << i;
+      };
+      near("T_mean", 1e-9);
+      near("Q_convection", 1e-6);
+      near("fluid_dp_inlet_outlet", 1e-4);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace bedsim::test
