@@ -299,6 +299,35 @@ void BM_CylinderInsideContact(benchmark::State& state) {
 }
 BENCHMARK(BM_CylinderInsideContact);
 
+void BM_ProjectedAreaLookup(benchmark::State& state) {
+  // The shadow's table, looked up for every particle at every coupled DEM step (the drag's
+  // reference area and crosswise sphericity): 256 random directions; arg 0 the paper's
+  // cylinder (1-D table), arg 1 a box-like particle (a != b: 2-D table).
+  const Shape box(ShapeParams{1e-3, 2e-3, 3e-3, 20.0, 8.0});
+  const Shape& s = state.range(0) == 0 ? cylinder() : box;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> N(0.0, 1.0);
+  std::vector<Vec3> dirs;
+  for (int k = 0; k < 256; ++k) dirs.push_back(Vec3(N(rng), N(rng), N(rng)).normalized());
+  std::size_t i = 0;
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark idiom
+    benchmark::DoNotOptimize(s.projected_area(dirs[i++ & 255]));
+  }
+}
+BENCHMARK(BM_ProjectedAreaLookup)->Arg(0)->Arg(1);
+
+void BM_ShapeConstruction(benchmark::State& state) {
+  // A particle type's shape with its tables (the shadow's above all): arg 0 the paper's
+  // cylinder, arg 1 the box-like particle.
+  const ShapeParams p = state.range(0) == 0 ? ShapeParams{1e-3, 1e-3, 3e-3, 20.0, 2.0}
+                                            : ShapeParams{1e-3, 2e-3, 3e-3, 20.0, 8.0};
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark idiom
+    const Shape s(p);
+    benchmark::DoNotOptimize(s.sphericity());
+  }
+}
+BENCHMARK(BM_ShapeConstruction)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
 }  // namespace
 
 BENCHMARK_MAIN();

@@ -35,7 +35,7 @@ const std::vector<KeySpec>& orchestrator_keys() {
       {"fluid.openfoam", "table", "-", "-", "bedsimFoam settings (written to constant/bedsimProperties)"},
       {"fluid.openfoam.template", "string", "-", "\"openfoam\"",
        "OpenFOAM case folder (system/, constant/, 0/), relative to the case file"},
-      {"fluid.openfoam.processes", "integer", "-", "1", "MPI ranks (decomposePar + mpirun when > 1)"},
+      {"fluid.openfoam.processes", "integer", "-", "1", "MPI ranks (decomposePar + mpirun when > 1; slabs along z unless the template's decomposeParDict has this many subdomains)"},
       {"fluid.openfoam.inlet_velocity", "number", "m/s", "required", "Superficial inlet velocity, +z"},
       {"fluid.openfoam.inlet_temperature", "number", "K", "required", "Inlet gas temperature"},
       {"fluid.openfoam.initial_temperature", "number", "K", "inlet_temperature", "Initial gas temperature"},

@@ -47,16 +47,23 @@ double body_moment(double p, double q, double r, double s1, double s2) {
   return 2.0 * ball2_moment(p, q, s2) * beta_fn((r + 1.0) / s1, (p + q + 2.0) / s1 + 1.0) / s1;
 }
 
-// The clustered grid of the projected-area table: angle = (pi/4) (1 - cos(pi tau)), tau in
-// [0, 1] uniform. Samples crowd quadratically at 0 and pi/2, where the flat end faces and the
-// straight sides of a blocky particle put near-kinks into A(n) (the shadow gains or loses a
-// whole face within a few degrees); in between A(n) is smooth.
+// The clustered grid of the projected-area table, in a variable looked up without inverse
+// trigonometric functions (a lookup is taken for every particle at every coupled DEM step). For
+// an angle alpha in [0, pi/2] between a direction and an axis, with p = sin(alpha) and q =
+// cos(alpha) (or any two numbers in that ratio, such as the direction's components),
+// tau = sqrt(p) / (sqrt(p) + sqrt(q)), uniform in [0, 1]; back, tan(alpha) = (tau / (1 - tau))^2.
+// Samples crowd quadratically at 0 and pi/2 (alpha ~ tau^2 there), where the flat end faces and
+// the straight sides of a blocky particle put near-kinks into A(n) (the shadow gains or loses a
+// whole face within a few degrees); in between A(n) is smooth. (The table was in
+// alpha = (pi/4) (1 - cos(pi tau)) before 2026-12-25, whose lookup took an atan2 and an acos.)
 double grid_angle(double tau) {
-  return 0.25 * kPi * (1.0 - std::cos(kPi * tau));
+  if (!(tau < 1.0)) return 0.5 * kPi;
+  const double r = tau / (1.0 - tau);
+  return std::atan(r * r);
 }
-double grid_tau(double angle) {
-  const double arg = std::clamp(1.0 - 4.0 * angle / kPi, -1.0, 1.0);
-  return std::acos(arg) / kPi;
+double grid_tau(double p, double q) {
+  const double sp = std::sqrt(p), sq = std::sqrt(q);
+  return sp + sq > 0.0 ? sp / (sp + sq) : 0.0;
 }
 
 }  // namespace
@@ -234,7 +241,7 @@ double Shape::projected_area_direct(const Vec3& n_body, double rel_tol) const {
 
 void Shape::compute_projected_area_table() {
   if (is_ellipsoid_) return;  // exact formula in projected_area()
-  // One outline costs ~20-80 us; the 1-D table takes ~10 ms, the 2-D one ~170 ms (at a
+  // One outline costs ~20-80 us; the 1-D table takes ~10 ms, the 2-D one ~280 ms (at a
   // looser tolerance: interpolation, not the outline, dominates the table's error).
   area_polar_ = axisymmetric_ ? kAreaTablePolar : kAreaTablePolar2D;
   area_azimuth_ = axisymmetric_ ? 1 : kAreaTableAzimuth;
@@ -262,15 +269,13 @@ double Shape::projected_area(const Vec3& n_body) const {
     return kPi * std::sqrt(s / n_body.squaredNorm());
   }
   const double rxy = std::sqrt(n_body[0] * n_body[0] + n_body[1] * n_body[1]);
-  const double theta = std::atan2(rxy, std::fabs(n_body[2]));
-  const double ti = grid_tau(theta) * (area_polar_ - 1);
+  const double ti = grid_tau(rxy, std::fabs(n_body[2])) * (area_polar_ - 1);
   const int i0 = std::min(static_cast<int>(ti), area_polar_ - 2);
   const double fi = ti - i0;
   if (area_azimuth_ == 1) {
     return (1.0 - fi) * area_table_[i0] + fi * area_table_[i0 + 1];
   }
-  const double phi = std::atan2(std::fabs(n_body[1]), std::fabs(n_body[0]));
-  const double tj = grid_tau(phi) * (area_azimuth_ - 1);
+  const double tj = grid_tau(std::fabs(n_body[1]), std::fabs(n_body[0])) * (area_azimuth_ - 1);
   const int j0 = std::min(static_cast<int>(tj), area_azimuth_ - 2);
   const double fj = tj - j0;
   auto at = [&](int i, int j) {

@@ -46,8 +46,8 @@ class Shape {
   /// Samples of the projected-area table: along the polar angle between n and the axis when
   /// the cross-section is a circle (a == b, s2 == 2); otherwise a polar x azimuth grid.
   static constexpr int kAreaTablePolar = 181;
-  static constexpr int kAreaTablePolar2D = 91;
-  static constexpr int kAreaTableAzimuth = 61;
+  static constexpr int kAreaTablePolar2D = 111;
+  static constexpr int kAreaTableAzimuth = 81;
 
   /// Validates p (a, b, c > 0 and finite; 2 <= s1, s2 <= kMaxBlockiness) and precomputes
   /// every property below. Throws ShapeError naming the parameter, its value and the range.
