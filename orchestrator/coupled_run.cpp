@@ -528,8 +528,10 @@ const pb::Envelope& CoupledRun::await(pb::Role from, pb::Envelope::PayloadCase e
         // Another peer left (one already stopped, or one whose death the exit status will
         // report at the next quiet moment): keep waiting for this one.
         if (hub_->connected(from)) continue;
-        // Prefer the exit status (it says how the process died) when it is already known.
-        for (int i = 0; i < 20 && pending_.empty(); ++i) {
+        // Prefer the exit status (it says how the process died) when it comes within 3 s: a
+        // gas on MPI ranks whose master died is a socket closed at once and an mpirun that
+        // takes the other ranks down and reports the signal some 1.1 s later.
+        for (int i = 0; i < 60 && pending_.empty(); ++i) {
           check_children();
           ::usleep(50000);
         }

@@ -241,7 +241,7 @@ double Shape::projected_area_direct(const Vec3& n_body, double rel_tol) const {
 
 void Shape::compute_projected_area_table() {
   if (is_ellipsoid_) return;  // exact formula in projected_area()
-  // One outline costs ~20-80 us; the 1-D table takes ~10 ms, the 2-D one ~280 ms (at a
+  // One outline costs ~20-80 us; the 1-D table takes ~5 ms, the 2-D one ~115 ms (at a
   // looser tolerance: interpolation, not the outline, dominates the table's error).
   area_polar_ = axisymmetric_ ? kAreaTablePolar : kAreaTablePolar2D;
   area_azimuth_ = axisymmetric_ ? 1 : kAreaTableAzimuth;

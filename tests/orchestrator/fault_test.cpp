@@ -372,5 +372,59 @@ TEST_F(Faults, ChildrenShareMemoryAndSleepWhileWaitingAndNeitherChangesTheResult
   EXPECT_FALSE(fs::exists(tmp.path() / "refused"));
 }
 
+// Scenario: the gas on two MPI ranks (bedsimFoam under mpirun, fluid.openfoam.processes = 2) and
+// one of its ranks killed with SIGKILL mid-run, after the first checkpoint. The master's socket
+// may close at once while mpirun takes the job down and reports the signal a second later:
+// bedsim must wait for that exit status and name it (mpirun's "rank N ... exited on signal 9"
+// among bedsimFoam's last log lines), exit 3 within 8 s, leave no rank behind, keep the
+// checkpoint, and `bedsim resume` must finish the run with the series of an uninterrupted run of
+// the same case on two ranks, byte for byte (a checkpoint per rank, each rank's fields restored).
+TEST(FaultsMpi, GasRankKilledIsNamedAndTheRunResumesBitIdentical) {
+  if (!fs::exists(bin("bedsimFoam"))) GTEST_SKIP() << "bedsimFoam not built";
+  const auto argv = [](const fs::path& out) {
+    std::vector<std::string> a = run_argv(out);
+    a[4] = "openfoam";  // --fluid
+    for (const char* set : {"fluid.openfoam.processes=2", "run.snapshot_interval=0"}) {
+      a.push_back("--set");
+      a.push_back(set);
+    }
+    return a;
+  };
+  TempDir tmp;
+  const ProcessResult reference = run_process(argv(tmp.path() / "reference"), 300);
+  ASSERT_EQ(reference.exit_code, 0) << reference.output;
+
+  const fs::path out = tmp.path() / "run";
+  ProcessResult killed;
+  std::thread runner([&] { killed = run_process(argv(out), 300); });
+  for (int i = 0; i < 12000 && !fs::exists(out / "checkpoints" / "latest"); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // The ranks: command lines that begin with the solver (mpirun's holds it too, further on).
+  std::vector<pid_t> ranks;
+  for (pid_t pid : pids_of(bin("bedsimFoam") + " -case " + out.string())) {
+    if (read_file("/proc/" + std::to_string(pid) + "/cmdline").rfind(bin("bedsimFoam"), 0) == 0) {
+      ranks.push_back(pid);
+    }
+  }
+  std::sort(ranks.begin(), ranks.end());
+  ASSERT_EQ(ranks.size(), 2u);
+  const auto t_kill = Clock::now();
+  ASSERT_EQ(::kill(ranks[0], SIGKILL), 0);
+  runner.join();
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t_kill).count(), 8.0);
+  EXPECT_EQ(killed.exit_code, 3) << killed.output;
+  EXPECT_TRUE(contains(killed.output, "bedsimFoam (pid ")) << killed.output;
+  EXPECT_TRUE(contains(killed.output, "exited on signal 9")) << killed.output;
+  EXPECT_TRUE(contains(killed.output, "is intact: `bedsim resume")) << killed.output;
+  EXPECT_FALSE(process_alive(ranks[0]));
+  EXPECT_FALSE(process_alive(ranks[1])) << "a rank left behind";
+
+  const ProcessResult resumed = run_process({bin("bedsim"), "resume", out.string()}, 300);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_EQ(read_file(out / "series.csv"), read_file(tmp.path() / "reference" / "series.csv"));
+}
+
 }  // namespace
 }  // namespace bedsim::test
