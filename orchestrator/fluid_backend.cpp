@@ -1,10 +1,12 @@
 #include "fluid_backend.hpp"
 
+#include <sched.h>
 #include <stdlib.h>
 #include <sys/wait.h>
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cstdlib>
 #include <filesystem>
@@ -80,6 +82,14 @@ void set_block_cells(const fs::path& dict, const std::array<int, 3>& cells) {
   std::ofstream o(dict, std::ios::trunc);
   o << text;
   if (!o) throw std::runtime_error(fmt::format("fluid.openfoam.cells: cannot write {}", dict.string()));
+}
+
+// The cores this process may run on (its affinity mask; at least 1).
+int available_cores() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (::sched_getaffinity(0, sizeof(set), &set) != 0) return 1;
+  return std::max(1, CPU_COUNT(&set));
 }
 
 // The template's numberOfSubdomains, or 0 when it has no decomposeParDict or the entry cannot be
@@ -206,9 +216,15 @@ FluidLaunch prepare_fluid(const RunSettings& s, const std::string& case_dir,
     } else {
       l.argv = solver;
     }
-    // OpenFOAM reads its etc/ files before main(); waiting MPI ranks yield their core instead of
-    // spinning (the machines are small and shared).
-    l.env = {"WM_PROJECT_DIR=/usr/share/openfoam", "OMPI_MCA_mpi_yield_when_idle=1"};
+    // OpenFOAM reads its etc/ files before main(). Between coupling steps the ranks sleep
+    // (bedsimFoam's rankWake.H); within a step, while the DEM's threads sleep, a rank waiting
+    // for another polls, which costs nothing when each rank has a core of its own and is then
+    // faster than yielding the core at every poll (the fluidized bed's gas step on 2 ranks and
+    // 2 cores: 20.9 against 24.5 ms, docs/performance.md "The fluid on two ranks"). With more
+    // ranks than cores a polling rank would hold the core of the rank it waits for: they yield.
+    const bool oversubscribed = s.openfoam_processes > available_cores();
+    l.env = {"WM_PROJECT_DIR=/usr/share/openfoam",
+             std::string("OMPI_MCA_mpi_yield_when_idle=") + (oversubscribed ? "1" : "0")};
     return l;
   }
   throw std::runtime_error("fluid backend '" + s.backend + "' is not available in this build");
