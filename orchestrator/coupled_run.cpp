@@ -44,6 +44,18 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 std::atomic<int> g_interrupt{0};
+
+// How long a peer that left the hub (its socket closed, a send to it failed) is given for its
+// exit status, which says how it died, before it is reported as silent: a gas on MPI ranks whose
+// master died closes the socket at once, and mpirun takes the other ranks down and reports the
+// signal some 1.1 s later.
+constexpr double kExitStatusWait = 3.0;  // s
+
+/// True while the process is stopped (SIGSTOP, Ctrl-Z, a debugger): no exit status will come.
+bool stopped(const ChildProcess& c) {
+  const char st = c.state();
+  return st == 'T' || st == 't';
+}
 // First SIGINT/SIGTERM: finish the step, checkpoint, stop the peers. A second one: default.
 void on_signal(int sig) {
   g_interrupt = sig;
@@ -440,17 +452,17 @@ void CoupledRun::check_children() {
 void CoupledRun::peer_lost(pb::Role who, const std::string& what, double wait_s) {
   ChildProcess* c = child_for(who);
   if (c == nullptr) throw RunFailure(3, "a peer disconnected: " + what);
-  // Its exit status says how it died: give it `wait_s` to arrive.
-  for (int i = 0; i < static_cast<int>(wait_s / 0.05) && !c->poll(); ++i) ::usleep(50000);
+  // Its exit status says how it died: give it `wait_s` to arrive (none comes from a stopped one).
+  for (int i = 0; i < static_cast<int>(wait_s / 0.05) && !c->poll() && !stopped(*c); ++i) {
+    ::usleep(50000);
+  }
   check_children();
-  const char state = c->state();
   throw RunFailure(
       3, fmt::format("{} (pid {}) stopped answering while bedsim was {}: {}; the process is "
                      "still there ({}) and bedsim ends it; its last log lines ({}):\n{}",
                      c->name(), c->pid(), phase_, what,
-                     state == 'T' || state == 't'
-                         ? "stopped: by SIGSTOP, Ctrl-Z or a debugger"
-                         : "not stopped: hung, or starved of CPU past run.heartbeat_timeout",
+                     stopped(*c) ? "stopped: by SIGSTOP, Ctrl-Z or a debugger"
+                                 : "not stopped: hung, or starved of CPU past run.heartbeat_timeout",
                      c->log_path(), c->log_tail(12)));
 }
 
@@ -460,7 +472,7 @@ void CoupledRun::send(pb::Role to, pb::Envelope& env) {
     hub_->send(to, env);
   } catch (const wire::WireError& e) {
     if (e.kind() != wire::ErrorKind::PeerGone) throw;
-    peer_lost(to, e.what(), 1.0);
+    peer_lost(to, e.what(), kExitStatusWait);
   }
   if (recorder_) record(env.sequence(), pb::ROLE_ORCHESTRATOR, to, env.SerializeAsString());
 }
@@ -472,7 +484,7 @@ void CoupledRun::forward(pb::Role to, const std::string& bytes, pb::Role /*from*
     hub_->send_bytes(to, bytes);
   } catch (const wire::WireError& e) {
     if (e.kind() != wire::ErrorKind::PeerGone) throw;
-    peer_lost(to, e.what(), 1.0);
+    peer_lost(to, e.what(), kExitStatusWait);
   }
 }
 
@@ -528,10 +540,11 @@ const pb::Envelope& CoupledRun::await(pb::Role from, pb::Envelope::PayloadCase e
         // Another peer left (one already stopped, or one whose death the exit status will
         // report at the next quiet moment): keep waiting for this one.
         if (hub_->connected(from)) continue;
-        // Prefer the exit status (it says how the process died) when it comes within 3 s: a
-        // gas on MPI ranks whose master died is a socket closed at once and an mpirun that
-        // takes the other ranks down and reports the signal some 1.1 s later.
-        for (int i = 0; i < 60 && pending_.empty(); ++i) {
+        // Prefer the exit status (it says how the process died) when it comes in time.
+        const ChildProcess* gone = child_for(from);
+        for (int i = 0; i < static_cast<int>(kExitStatusWait / 0.05) && pending_.empty() &&
+                        !(gone && stopped(*gone));
+             ++i) {
           check_children();
           ::usleep(50000);
         }

@@ -381,7 +381,6 @@ inline std::unique_ptr<Child> start_bedsim_foam(const FoamCase& foam_case, const
                                  foam_case.dir() / ("log.bedsimFoam." + std::to_string(ranks)));
 }
 
-/// A ParticleToFluid with every array sized for `cells` and zero exchange.
 // CPU time (user + system) of a process and all its descendants, s (read from /proc):
 // bedsimFoam, or mpirun with its daemon and ranks (which run in process groups of their own).
 // Robust against a machine shared with other work, unlike wall time.
@@ -419,6 +418,7 @@ inline double tree_cpu_seconds(pid_t root) {
   return sum / static_cast<double>(::sysconf(_SC_CLK_TCK));
 }
 
+/// A ParticleToFluid with every array sized for `cells` and zero exchange.
 inline pb::ParticleToFluid uniform_input(std::size_t cells, std::uint64_t step, double time,
                                          double voidage) {
   pb::ParticleToFluid input;
