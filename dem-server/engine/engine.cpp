@@ -1008,7 +1008,7 @@ void Engine::fluid_forcing(std::size_t i, Vec3& F, double& q_conv) {
   if (!(slip > 0.0)) dir = fluid_.velocity[i].squaredNorm() > 0.0 ? fluid_.velocity[i] : Vec3(0, 0, 1);
   const Vec3 n_body = (p_.R[i].transpose() * dir).normalized();
   const double phi = shape.sphericity();
-  // One table lookup (two inverse trigonometric functions) for both uses of the shadow.
+  // One table lookup for both uses of the shadow.
   const double area = shape.projected_area(n_body);
   const double phi_perp = shape.crosswise_sphericity_of_area(area);
   double beta = 0.0;

@@ -383,7 +383,9 @@ TEST(FaultsMpi, GasRankKilledIsNamedAndTheRunResumesBitIdentical) {
   if (!fs::exists(bin("bedsimFoam"))) GTEST_SKIP() << "bedsimFoam not built";
   const auto argv = [](const fs::path& out) {
     std::vector<std::string> a = run_argv(out);
-    a[4] = "openfoam";  // --fluid
+    for (std::size_t k = 0; k + 1 < a.size(); ++k) {
+      if (a[k] == "--fluid") a[k + 1] = "openfoam";  // the ranks are counted below
+    }
     for (const char* set : {"fluid.openfoam.processes=2", "run.snapshot_interval=0"}) {
       a.push_back("--set");
       a.push_back(set);
