@@ -993,6 +993,16 @@ void Engine::fluid_forcing(std::size_t i, Vec3& F, double& q_conv) {
     p_.hA[i] = 0.0;
     return;
   }
+  const bool convection = settings_.heat.enabled && settings_.heat.convection;
+  if (settings_.forcing_update == ForcingUpdate::EveryCouplingStep && exchange_.elapsed > 0.0) {
+    // Past the coupling step's first DEM step: its beta, buoyancy and h A, held (the exchange
+    // was reset when the gas's fields came, and elapsed counts the steps since).
+    const double beta = p_.beta[i];
+    F += beta * (fluid_.velocity[i] - p_.v[i]) + p_.buoyancy[i];
+    p_.beta_v[i] = beta * p_.v[i];
+    if (convection) q_conv = p_.hA[i] * (fluid_.temperature[i] - p_.temperature[i]);
+    return;
+  }
   const ParticleType& t = types_[p_.type[i]];
   const Shape& shape = t.shape;
   const double rho = fluid_.density[i];
@@ -1025,7 +1035,7 @@ void Engine::fluid_forcing(std::size_t i, Vec3& F, double& q_conv) {
   p_.beta_v[i] = beta * p_.v[i];
   p_.buoyancy[i] = F_b;
   p_.hA[i] = 0.0;
-  if (settings_.heat.enabled && settings_.heat.convection) {
+  if (convection) {
     const double k_f = fluid_.conductivity[i];
     const double Re = rho * d_p * eps * slip / mu;
     const double Pr = mu * fluid_.heat_capacity[i] / k_f;

@@ -131,6 +131,11 @@ const std::vector<KeySpec>& dem_keys() {
       {"coupling.drag_scheme", "string", "-", "\"explicit\"",
        "The drag in the particle velocity update: \"explicit\" (stable below dem.dt = 2 m / beta) or "
        "\"semi-implicit\" (stable at any step; docs/stability.md)"},
+      {"coupling.forcing_update", "string", "-", "\"dem-step\"",
+       "When a particle's drag coefficient and convective conductance (beta, h A) are evaluated: "
+       "\"dem-step\" (every DEM step) or \"coupling-step\" (at the first DEM step of each coupling "
+       "step, held over the others; the forces act on the current slip and temperatures; "
+       "docs/coupling.md)"},
       {"settle", "table", "-", "disabled", "Pouring: stop the settling phase when the bed is at rest"},
       {"settle.enabled", "bool", "-", "false", "Run a settling phase before the timed run"},
       {"settle.max_speed", "number", "m/s", "0.01", "Settled when every particle is slower than this"},
@@ -441,6 +446,10 @@ DemCase read_dem_case(const toml::table& root, const std::string& file,
       cp.choice("drag_scheme", "explicit", {"explicit", "semi-implicit"}) == "explicit"
           ? DragScheme::Explicit
           : DragScheme::SemiImplicit;
+  c.settings.forcing_update =
+      cp.choice("forcing_update", "dem-step", {"dem-step", "coupling-step"}) == "dem-step"
+          ? ForcingUpdate::EveryDemStep
+          : ForcingUpdate::EveryCouplingStep;
 
   // Settling.
   const Reader settle = top.table("settle");

@@ -42,6 +42,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import PolyCollection  # noqa: E402
 
@@ -480,10 +481,11 @@ def pareto_front(costs, errors):
 
 def speed_accuracy(runs, labels, measures, reference, ref_values, out):
     """Error against cost (speed_accuracy.png, speed_accuracy.csv): per measure (a series.csv
-    column, at the run's last row) the relative error |m - m_ref| / |m_ref| against the run's
-    wall time, log axes, the Pareto front marked. m_ref: --reference-value COL=VALUE (an
-    analytic or experimental value) where given, else the reference run's value (--reference
-    LABEL; default the costliest run, the finest setting)."""
+    column, at the run's last row) the relative error |m - m_ref| / |m_ref| (log axis) against
+    the run's wall time (log axis where the costs span a factor 10 or more, else linear), the
+    Pareto front marked. m_ref: --reference-value COL=VALUE (an analytic or experimental value)
+    where given, else the reference run's value (--reference LABEL; default the costliest run,
+    the finest setting)."""
     # "COL:rise": the error against the reference's change over its run, not its value.
     column = {}
     for m in measures:
@@ -555,7 +557,12 @@ def speed_accuracy(runs, labels, measures, reference, ref_values, out):
             ax.step([costs[k] for k in front], [max(errs[k], floor) for k in front], where="post",
                     color="C3", lw=1.2, label="Pareto front")
             ax.legend(fontsize=7)
-        ax.set_xscale("log")
+        # Costs within a factor 10 of each other (a sweep of one knob) on a linear axis: a log
+        # axis there has no decade to label and labels its minor ticks, which overlap.
+        if costs and max(costs) < 10.0 * min(costs):
+            ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter(useOffset=False))
+        else:
+            ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("wall time (s)")
         ax.set_ylabel(f"error of {column[m]} relative to the reference's rise" if m != column[m]

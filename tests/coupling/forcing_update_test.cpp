@@ -1,0 +1,191 @@
+// The gas's coefficients per coupling step (coupling.forcing_update = "coupling-step",
+// docs/coupling.md "Coefficients per coupling step"): beta and h A are evaluated at the first DEM
+// step of each coupling step and held over its others, the forces still act on the current slip
+// and temperature, and the exchange with the gas stays exact.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "engine/engine.hpp"
+
+namespace bedsim::dem {
+namespace {
+
+constexpr int kSubsteps = 5;     // DEM steps per coupling step (the paper's cases)
+constexpr int kCouplings = 6;    // coupling steps per run
+constexpr double kDt = 2e-5;     // s
+constexpr double kGasT = 400.0;  // K
+
+Material pellet_material() {
+  Material m;
+  m.name = "wood";
+  m.density = 700.0;
+  m.youngs_modulus = 1e9;
+  m.poisson_ratio = 0.3;
+  m.heat_capacity = 1500.0;
+  m.conductivity = 0.2;
+  return m;
+}
+
+// One elongated pellet (semi-axes 0.5, 0.5 and 1.5 mm, blockiness 8 along its axis) thrown at
+// 3 m/s through still air at 400 K while it tumbles at 400 rad/s, so that both its slip (the
+// drag decelerates it) and its orientation to the slip (the shadow and phi_perp) change from
+// one DEM step to the next; no gravity, no walls, no neighbours.
+Engine make_engine(ForcingUpdate update) {
+  ParticleType t{Shape(ShapeParams{0.5e-3, 0.5e-3, 1.5e-3, 8.0, 2.0})};
+  t.name = "pellet";
+  DemSettings s;
+  s.dt = kDt;
+  s.gravity = Vec3::Zero();
+  s.particle_particle.k_n = 1000.0;
+  s.particle_particle.k_t = 300.0;
+  s.particle_particle.restitution = 0.9;
+  s.particle_particle.friction = 0.3;
+  s.particle_particle.derive();
+  s.particle_wall = s.particle_particle;
+  s.domain_lo = Vec3::Constant(-0.01);
+  s.domain_hi = Vec3::Constant(0.01);
+  s.heat.enabled = true;
+  s.heat.convection = true;
+  s.heat.particle_particle = false;
+  s.heat.particle_wall = false;
+  s.forcing_update = update;
+  Engine eng({pellet_material()}, {t}, {}, s);
+  eng.add_particle(0, Vec3::Zero(), Quat::Identity(), Vec3(3.0, 0.0, 0.5), Vec3(0.0, 400.0, 0.0),
+                   300.0);
+  FluidForcing& f = eng.fluid();
+  f.active = true;
+  f.drag = true;
+  f.buoyancy = true;
+  f.resize(1);
+  f.velocity[0] = Vec3::Zero();
+  f.temperature[0] = kGasT;
+  f.density[0] = 0.88;
+  f.viscosity[0] = 2.3e-5;
+  f.conductivity[0] = 0.034;
+  f.heat_capacity[0] = 1014.0;
+  f.voidage[0] = 0.9;
+  return eng;
+}
+
+struct Track {
+  std::vector<double> beta, hA, speed;  // after each DEM step
+  double momentum_error = 0.0;          // worst coupling step, relative (below)
+  double heat_error = 0.0;              // K (the temperatures' round-off, some 1e-13 K, below)
+  double heat_rise = 1e300;             // K, the least rise of a coupling step
+};
+
+// Steps the engine as bedsim-dem does (the exchange reset when the gas's fields come, then the
+// coupling step's DEM steps) and checks each coupling step's balance with the gas: the
+// pellet's momentum change against the drag and buoyancy integrals the gas is owed (u = 0:
+// m dv = -int beta v dt + int F_b dt), its heat against int h A (T_f - T_p) dt.
+Track run(Engine& eng) {
+  Track tr;
+  const double m = eng.types()[0].mass;
+  const double mc = m * pellet_material().heat_capacity;
+  for (int k = 0; k < kCouplings; ++k) {
+    eng.exchange().reset(eng.size());
+    const Vec3 v0 = eng.particles().v[0];
+    const double T0 = eng.particles().temperature[0];
+    for (int s = 0; s < kSubsteps; ++s) {
+      eng.step();
+      tr.beta.push_back(eng.particles().beta[0]);
+      tr.hA.push_back(eng.particles().hA[0]);
+      tr.speed.push_back(eng.particles().v[0].norm());
+    }
+    const ExchangeIntegrals& x = eng.exchange();
+    const Vec3 dp = m * (eng.particles().v[0] - v0);
+    const Vec3 owed = -x.beta_v[0] + x.buoyancy[0];
+    tr.momentum_error = std::max(tr.momentum_error, (dp - owed).norm() / dp.norm());
+    const double dq = mc * (eng.particles().temperature[0] - T0);
+    const double received = kGasT * x.hA[0] - x.hA_Tp[0];
+    tr.heat_error = std::max(tr.heat_error, std::abs(dq - received) / mc);
+    tr.heat_rise = std::min(tr.heat_rise, std::abs(dq) / mc);
+  }
+  return tr;
+}
+
+// Scenario: the tumbling pellet's beta and h A change at every DEM step with the coefficients
+// evaluated per DEM step (by about 1 % within a coupling step; the test asks > 1e-4, its
+// sensitivity), and stay exactly those of the coupling step's first DEM step with them
+// evaluated per coupling step, where the first DEM step's are the per-step run's (the same
+// state: bit for bit). The exchange balances to round-off either way, and the held
+// coefficients move the pellet's speed and heat-up over the 6 coupling steps by less than 1 %
+// of their change (held, the coefficients are off by part of their 1 % for 4 of 5 steps;
+// measured: 0.3 % and 0.2 %).
+TEST(ForcingUpdate, CouplingStepHoldsBetaAndConductanceOverItsDemSteps) {
+  Engine every = make_engine(ForcingUpdate::EveryDemStep);
+  Engine held = make_engine(ForcingUpdate::EveryCouplingStep);
+  const Track a = run(every);
+  const Track b = run(held);
+  ASSERT_EQ(a.beta.size(), static_cast<std::size_t>(kSubsteps * kCouplings));
+  EXPECT_EQ(a.beta[0], b.beta[0]);
+  EXPECT_EQ(a.hA[0], b.hA[0]);
+  double change_beta = 0.0, change_hA = 0.0;
+  for (int k = 0; k < kCouplings; ++k) {
+    const std::size_t first = static_cast<std::size_t>(k * kSubsteps);
+    for (int s = 1; s < kSubsteps; ++s) {
+      const std::size_t i = first + static_cast<std::size_t>(s);
+      EXPECT_EQ(b.beta[i], b.beta[first]) << "coupling step " << k << ", DEM step " << s;
+      EXPECT_EQ(b.hA[i], b.hA[first]) << "coupling step " << k << ", DEM step " << s;
+      change_beta = std::max(change_beta, std::abs(a.beta[i] / a.beta[first] - 1.0));
+      change_hA = std::max(change_hA, std::abs(a.hA[i] / a.hA[first] - 1.0));
+    }
+  }
+  EXPECT_GT(change_beta, 1e-4);
+  EXPECT_GT(change_hA, 1e-4);
+  // Relative to a coupling step's momentum change, 1.4e-3 of the momentum: its round-off
+  // (1e-16 of a 3 m/s velocity) is some 1e-13 of it.
+  EXPECT_LT(a.momentum_error, 1e-11);
+  EXPECT_LT(b.momentum_error, 1e-11);
+  // The heat in kelvin of the pellet: its temperatures near 300 K carry some 3e-14 K of
+  // round-off a step, against a rise of several 1e-3 K a coupling step.
+  EXPECT_LT(a.heat_error, 1e-11);
+  EXPECT_LT(b.heat_error, 1e-11);
+  EXPECT_GT(b.heat_rise, 1e-4);
+  const double dv = Vec3(3.0, 0.0, 0.5).norm() - a.speed.back();
+  EXPECT_GT(dv, 0.0);
+  EXPECT_NEAR(b.speed.back(), a.speed.back(), 0.01 * dv);
+  const double dT_a = every.particles().temperature[0] - 300.0;
+  const double dT_b = held.particles().temperature[0] - 300.0;
+  EXPECT_GT(dT_a, 0.0);
+  EXPECT_NEAR(dT_b, dT_a, 0.01 * dT_a);
+}
+
+// Scenario: a state saved in the middle of a coupling step (after 2 of its 5 DEM steps) and
+// loaded into a new engine goes on as the uninterrupted one, bit for bit: what the held
+// coefficients need (the pellet's beta, h A, buoyancy and the exchange's elapsed time) is in
+// the state, as a checkpoint's resume needs.
+TEST(ForcingUpdate, HeldCoefficientsResumeBitIdenticalFromAStateMidCouplingStep) {
+  Engine uninterrupted = make_engine(ForcingUpdate::EveryCouplingStep);
+  Engine first = make_engine(ForcingUpdate::EveryCouplingStep);
+  uninterrupted.exchange().reset(1);
+  first.exchange().reset(1);
+  for (int s = 0; s < 2; ++s) {
+    uninterrupted.step();
+    first.step();
+  }
+  Engine::State state;
+  first.save_state(state);
+  Engine resumed = make_engine(ForcingUpdate::EveryCouplingStep);
+  resumed.load_state(state);
+  for (int s = 2; s < kSubsteps; ++s) {
+    uninterrupted.step();
+    resumed.step();
+  }
+  const ParticleArrays& u = uninterrupted.particles();
+  const ParticleArrays& r = resumed.particles();
+  EXPECT_EQ(u.beta[0], r.beta[0]);
+  EXPECT_EQ(u.hA[0], r.hA[0]);
+  for (int d = 0; d < 3; ++d) {
+    EXPECT_EQ(u.v[0][d], r.v[0][d]);
+    EXPECT_EQ(u.x[0][d], r.x[0][d]);
+    EXPECT_EQ(uninterrupted.exchange().beta_v[0][d], resumed.exchange().beta_v[0][d]);
+  }
+  EXPECT_EQ(u.temperature[0], r.temperature[0]);
+  EXPECT_EQ(uninterrupted.exchange().hA_Tp[0], resumed.exchange().hA_Tp[0]);
+}
+
+}  // namespace
+}  // namespace bedsim::dem
