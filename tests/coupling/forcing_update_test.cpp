@@ -7,6 +7,7 @@
 #include <cmath>
 #include <vector>
 
+#include "../engine/scene_support.hpp"
 #include "engine/engine.hpp"
 
 namespace bedsim::dem {
@@ -16,56 +17,30 @@ constexpr int kSubsteps = 5;     // DEM steps per coupling step (the paper's cas
 constexpr int kCouplings = 6;    // coupling steps per run
 constexpr double kDt = 2e-5;     // s
 constexpr double kGasT = 400.0;  // K
+constexpr double kHeatCapacity = 1500.0;  // J/(kg K), the pellet's
 
-Material pellet_material() {
-  Material m;
-  m.name = "wood";
-  m.density = 700.0;
-  m.youngs_modulus = 1e9;
-  m.poisson_ratio = 0.3;
-  m.heat_capacity = 1500.0;
-  m.conductivity = 0.2;
-  return m;
-}
-
-// One elongated pellet (semi-axes 0.5, 0.5 and 1.5 mm, blockiness 8 along its axis) thrown at
-// 3 m/s through still air at 400 K while it tumbles at 400 rad/s, so that both its slip (the
-// drag decelerates it) and its orientation to the slip (the shadow and phi_perp) change from
-// one DEM step to the next; no gravity, no walls, no neighbours.
-Engine make_engine(ForcingUpdate update) {
-  ParticleType t{Shape(ShapeParams{0.5e-3, 0.5e-3, 1.5e-3, 8.0, 2.0})};
-  t.name = "pellet";
-  DemSettings s;
-  s.dt = kDt;
-  s.gravity = Vec3::Zero();
-  s.particle_particle.k_n = 1000.0;
-  s.particle_particle.k_t = 300.0;
-  s.particle_particle.restitution = 0.9;
-  s.particle_particle.friction = 0.3;
-  s.particle_particle.derive();
-  s.particle_wall = s.particle_particle;
-  s.domain_lo = Vec3::Constant(-0.01);
-  s.domain_hi = Vec3::Constant(0.01);
-  s.heat.enabled = true;
-  s.heat.convection = true;
-  s.heat.particle_particle = false;
-  s.heat.particle_wall = false;
-  s.forcing_update = update;
-  Engine eng({pellet_material()}, {t}, {}, s);
+// One elongated pellet (semi-axes 0.5, 0.5 and 1.5 mm, blockiness 8 along its axis, a wood-like
+// 700 kg/m^3 and 1500 J/(kg K)) thrown at 3 m/s through still air at 400 K while it tumbles at
+// 400 rad/s, so that both its slip (the drag decelerates it) and its orientation to the slip
+// (the shadow and phi_perp) change from one DEM step to the next; no gravity, no walls, no
+// neighbours.
+Engine pellet_in_still_gas(ForcingUpdate update) {
+  test::SceneSpec spec;
+  spec.shape = ShapeParams{0.5e-3, 0.5e-3, 1.5e-3, 8.0, 2.0};
+  spec.materials[0].density = 700.0;
+  spec.materials[0].heat_capacity = kHeatCapacity;
+  spec.materials[0].conductivity = 0.2;
+  const ContactLaw l = test::law(1000.0, 300.0, 0.9, 0.3);
+  spec.settings = test::settings(kDt, Vec3::Zero(), l, l, Vec3::Constant(-0.01), Vec3::Constant(0.01));
+  spec.settings.heat.enabled = true;
+  spec.settings.heat.particle_particle = false;
+  spec.settings.heat.particle_wall = false;
+  spec.settings.forcing_update = update;
+  Engine eng = test::make_engine(spec);
   eng.add_particle(0, Vec3::Zero(), Quat::Identity(), Vec3(3.0, 0.0, 0.5), Vec3(0.0, 400.0, 0.0),
                    300.0);
-  FluidForcing& f = eng.fluid();
-  f.active = true;
-  f.drag = true;
-  f.buoyancy = true;
-  f.resize(1);
-  f.velocity[0] = Vec3::Zero();
-  f.temperature[0] = kGasT;
-  f.density[0] = 0.88;
-  f.viscosity[0] = 2.3e-5;
-  f.conductivity[0] = 0.034;
-  f.heat_capacity[0] = 1014.0;
-  f.voidage[0] = 0.9;
+  test::uniform_gas(eng, test::GasState{Vec3::Zero(), kGasT, 0.88, 2.3e-5, 0.034, 1014.0, 0.9}, true,
+                    true);
   return eng;
 }
 
@@ -83,7 +58,7 @@ struct Track {
 Track run(Engine& eng) {
   Track tr;
   const double m = eng.types()[0].mass;
-  const double mc = m * pellet_material().heat_capacity;
+  const double mc = m * kHeatCapacity;
   for (int k = 0; k < kCouplings; ++k) {
     eng.exchange().reset(eng.size());
     const Vec3 v0 = eng.particles().v[0];
@@ -115,8 +90,8 @@ Track run(Engine& eng) {
 // of their change (held, the coefficients are off by part of their 1 % for 4 of 5 steps;
 // measured: 0.3 % and 0.2 %).
 TEST(ForcingUpdate, CouplingStepHoldsBetaAndConductanceOverItsDemSteps) {
-  Engine every = make_engine(ForcingUpdate::EveryDemStep);
-  Engine held = make_engine(ForcingUpdate::EveryCouplingStep);
+  Engine every = pellet_in_still_gas(ForcingUpdate::EveryDemStep);
+  Engine held = pellet_in_still_gas(ForcingUpdate::EveryCouplingStep);
   const Track a = run(every);
   const Track b = run(held);
   ASSERT_EQ(a.beta.size(), static_cast<std::size_t>(kSubsteps * kCouplings));
@@ -158,8 +133,8 @@ TEST(ForcingUpdate, CouplingStepHoldsBetaAndConductanceOverItsDemSteps) {
 // coefficients need (the pellet's beta, h A, buoyancy and the exchange's elapsed time) is in
 // the state, as a checkpoint's resume needs.
 TEST(ForcingUpdate, HeldCoefficientsResumeBitIdenticalFromAStateMidCouplingStep) {
-  Engine uninterrupted = make_engine(ForcingUpdate::EveryCouplingStep);
-  Engine first = make_engine(ForcingUpdate::EveryCouplingStep);
+  Engine uninterrupted = pellet_in_still_gas(ForcingUpdate::EveryCouplingStep);
+  Engine first = pellet_in_still_gas(ForcingUpdate::EveryCouplingStep);
   uninterrupted.exchange().reset(1);
   first.exchange().reset(1);
   for (int s = 0; s < 2; ++s) {
@@ -168,7 +143,7 @@ TEST(ForcingUpdate, HeldCoefficientsResumeBitIdenticalFromAStateMidCouplingStep)
   }
   Engine::State state;
   first.save_state(state);
-  Engine resumed = make_engine(ForcingUpdate::EveryCouplingStep);
+  Engine resumed = pellet_in_still_gas(ForcingUpdate::EveryCouplingStep);
   resumed.load_state(state);
   for (int s = 2; s < kSubsteps; ++s) {
     uninterrupted.step();

@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "../engine/scene_support.hpp"
 #include "coupling/coupler.hpp"
 #include "engine/engine.hpp"
 #include "io/limits.hpp"
@@ -38,21 +39,8 @@ DemSettings quiet_settings(double dt, const Vec3& lo, const Vec3& hi) {
   return s;
 }
 
-/// Sets the gas state at particle i of f (SI): velocity, temperature, density, viscosity,
-/// conductivity, heat capacity and voidage.
-struct GasAt {
-  Vec3 velocity;
-  double temperature, density, viscosity, conductivity, heat_capacity, voidage;
-};
-void set_gas(FluidForcing& f, std::size_t i, const GasAt& g) {
-  f.velocity[i] = g.velocity;
-  f.temperature[i] = g.temperature;
-  f.density[i] = g.density;
-  f.viscosity[i] = g.viscosity;
-  f.conductivity[i] = g.conductivity;
-  f.heat_capacity[i] = g.heat_capacity;
-  f.voidage[i] = g.voidage;
-}
+using test::GasState;
+using test::set_gas_at;
 
 /// A 0.1 mm sphere of 100 kg/m^3 moving at v0 through still air (1.2 kg/m^3, 1.8e-5 Pa s,
 /// voidage 1), drag only, in DEM steps of dt; returns the velocity along x after each step.
@@ -72,7 +60,7 @@ std::vector<double> relax(double dt, double v0, int steps, double* beta_out = nu
   f.drag = true;
   f.buoyancy = false;
   f.resize(1);
-  set_gas(f, 0, {Vec3::Zero(), 300.0, 1.2, 1.8e-5, 0.026, 1005.0, 1.0});
+  set_gas_at(f, 0, GasState{Vec3::Zero(), 300.0, 1.2, 1.8e-5, 0.026, 1005.0, 1.0});
   std::vector<double> v;
   for (int s = 0; s < steps; ++s) {
     eng.step();
@@ -574,7 +562,7 @@ TEST(Limits, AParticleOutsideTheFluidMeshFeelsNoGasAndStaysFinite) {
   FluidForcing& f = eng.fluid();
   f.active = true;
   f.resize(2);  // particle 0: all zero, as Coupler::gas_to_particles leaves a particle outside
-  set_gas(f, 1, {Vec3(0, 0, 1.2), 423.15, 0.83, 2.4e-5, 0.035, 1015.0, 0.5});
+  set_gas_at(f, 1, GasState{Vec3(0, 0, 1.2), 423.15, 0.83, 2.4e-5, 0.035, 1015.0, 0.5});
   for (int s = 0; s < 5; ++s) eng.step();
   const ParticleArrays& p = eng.particles();
   EXPECT_TRUE(p.x[0].allFinite());

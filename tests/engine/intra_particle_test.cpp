@@ -68,18 +68,7 @@ Engine sphere_in_stream(IntraParticle model, int shells) {
   spec.settings.heat.shells = shells;
   Engine eng = make_engine(spec);
   eng.add_particle(0, Vec3::Zero(), Quat::Identity(), Vec3::Zero(), Vec3::Zero(), kT0);
-  FluidForcing& f = eng.fluid();
-  f.active = true;
-  f.drag = false;
-  f.buoyancy = false;
-  f.resize(1);
-  f.velocity[0] = Vec3(0, 0, 2.0);
-  f.temperature[0] = kTf;
-  f.density[0] = 0.946;
-  f.viscosity[0] = 2.17e-5;
-  f.conductivity[0] = 0.0317;
-  f.heat_capacity[0] = 1010.0;
-  f.voidage[0] = 1.0;
+  uniform_gas(eng, GasState{Vec3(0, 0, 2.0), kTf, 0.946, 2.17e-5, 0.0317, 1010.0, 1.0}, false, false);
   return eng;
 }
 

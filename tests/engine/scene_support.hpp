@@ -76,6 +76,35 @@ inline Engine make_engine(const SceneSpec& spec) {
   return Engine(spec.materials, {t}, spec.walls, spec.settings);
 }
 
+/// The gas's state at a particle (SI): interstitial velocity, temperature, density, viscosity,
+/// conductivity, heat capacity, and the voidage there.
+struct GasState {
+  Vec3 velocity = Vec3::Zero();
+  double temperature = 300.0, density = 1.2, viscosity = 1.8e-5, conductivity = 0.026,
+         heat_capacity = 1005.0, voidage = 1.0;
+};
+
+/// The gas g at particle i of f (sized for it).
+inline void set_gas_at(FluidForcing& f, std::size_t i, const GasState& g) {
+  f.velocity[i] = g.velocity;
+  f.temperature[i] = g.temperature;
+  f.density[i] = g.density;
+  f.viscosity[i] = g.viscosity;
+  f.conductivity[i] = g.conductivity;
+  f.heat_capacity[i] = g.heat_capacity;
+  f.voidage[i] = g.voidage;
+}
+
+/// The same gas at every particle of `eng`, its forcing of them on (drag and buoyancy as asked).
+inline void uniform_gas(Engine& eng, const GasState& g, bool drag, bool buoyancy) {
+  FluidForcing& f = eng.fluid();
+  f.active = true;
+  f.drag = drag;
+  f.buoyancy = buoyancy;
+  f.resize(eng.size());
+  for (std::size_t i = 0; i < eng.size(); ++i) set_gas_at(f, i, g);
+}
+
 /// A pour: `count` of the paper's cylinders (steel, k_n 7000 N/m, k_t 2000 N/m, friction 0.3,
 /// restitution e) inserted at random (seed) into the closed box [0, hi], gravity on, dt 2e-5 s.
 inline Engine poured_box(std::size_t count, std::uint64_t seed, const Vec3& hi, double e = 0.9) {
