@@ -994,7 +994,8 @@ void Engine::fluid_forcing(std::size_t i, Vec3& F, double& q_conv) {
     return;
   }
   const bool convection = settings_.heat.enabled && settings_.heat.convection;
-  if (settings_.forcing_update == ForcingUpdate::EveryCouplingStep && exchange_.elapsed > 0.0) {
+  if (settings_.forcing_hold_steps > 0 &&
+      std::llround(exchange_.elapsed / settings_.dt) % (settings_.forcing_hold_steps + 1) != 0) {
     // Past the coupling step's first DEM step: its beta, buoyancy and h A, held (the exchange
     // was reset when the gas's fields came, and elapsed counts the steps since).
     const double beta = p_.beta[i];

@@ -100,13 +100,6 @@ struct HeatSettings {
 /// velocity itself (stable at any step; exact momentum balance with the gas either way).
 enum class DragScheme : unsigned char { Explicit, SemiImplicit };
 
-/// When a particle's coefficients of exchange with the gas, the drag's beta and the
-/// convection's h A, are evaluated (docs/coupling.md, "Coefficients per coupling step"): at
-/// every DEM step from its slip and orientation then, or at the first DEM step of each coupling
-/// step and held over its other steps (the drag beta (u - v) and the heat h A (T_f - T_p) still
-/// act on the particle's current velocity and temperature; the gas is owed what they did).
-enum class ForcingUpdate : unsigned char { EveryDemStep, EveryCouplingStep };
-
 struct DemSettings {
   double dt = 1e-5;                       // s
   Vec3 gravity = Vec3(0.0, 0.0, -9.81);   // m/s^2
@@ -118,7 +111,16 @@ struct DemSettings {
   NarrowPhaseOptions narrow_phase;
   HeatSettings heat;
   DragScheme drag_scheme = DragScheme::Explicit;
-  ForcingUpdate forcing_update = ForcingUpdate::EveryDemStep;
+  /// How many DEM steps hold a particle's coefficients of exchange with the gas (the drag's
+  /// beta and buoyancy, the convection's h A) after the step that evaluates them
+  /// (docs/coupling.md, "Coefficients per coupling step"). 0: evaluated at every DEM step from
+  /// the slip and orientation then. coupling.forcing_update = "coupling-step" sets the coupling
+  /// step's DEM steps less one: evaluated at the step after each reset of the exchange (the
+  /// server resets it when the gas's fields come) and at every (hold + 1)-th step since, so an
+  /// engine stepped without resets does not keep its first coefficients. The drag beta (u - v)
+  /// and the heat h A (T_f - T_p) still act on the current velocity and temperature; the gas
+  /// is owed what they did.
+  int forcing_hold_steps = 0;
   /// DEM steps between spatial sorts of the particles (Engine::sort_if_due; 0: never), for
   /// beds of at least sort_min_particles particles (below, one thread runs the loops, and the
   /// order hardly matters).

@@ -446,10 +446,10 @@ DemCase read_dem_case(const toml::table& root, const std::string& file,
       cp.choice("drag_scheme", "explicit", {"explicit", "semi-implicit"}) == "explicit"
           ? DragScheme::Explicit
           : DragScheme::SemiImplicit;
-  c.settings.forcing_update =
+  c.settings.forcing_hold_steps =
       cp.choice("forcing_update", "dem-step", {"dem-step", "coupling-step"}) == "dem-step"
-          ? ForcingUpdate::EveryDemStep
-          : ForcingUpdate::EveryCouplingStep;
+          ? 0
+          : static_cast<int>(std::lround(ratio)) - 1;
 
   // Settling.
   const Reader settle = top.table("settle");

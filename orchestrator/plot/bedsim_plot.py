@@ -544,22 +544,30 @@ def speed_accuracy(runs, labels, measures, reference, ref_values, out):
         floor = min(positive) / 10 if positive else 1e-6
         front = pareto_front(costs, errs) if pts else []
         fronts[m] = {pts[k]["label"] for k in front}
+        # Costs within a factor 10 of each other (a sweep of one knob) on a linear axis: a log
+        # axis there has no decade to label and labels its minor ticks, which overlap.
+        linear = bool(costs) and max(costs) < 10.0 * min(costs)
+        middle = (0.5 * (min(costs) + max(costs)) if linear
+                  else math.sqrt(min(costs) * max(costs))) if costs else 0.0
         for k, r in enumerate(pts):
             on = k in front
             ax.scatter([costs[k]], [max(errs[k], floor)], s=60 if on else 28,
                        color="C3" if on else "C0", marker="o" if errs[k] > 0 else "v", zorder=3)
+            # Labels of the costlier half to the left of their points: to the right they would
+            # run past the axes into the next chart.
+            left = len(costs) > 1 and costs[k] > middle
             ax.annotate(r["label"], (costs[k], max(errs[k], floor)), fontsize=7,
-                        xytext=(4, 3), textcoords="offset points")
+                        xytext=(-4, 3) if left else (4, 3), textcoords="offset points",
+                        ha="right" if left else "left")
         if any(e == 0 for e in errs):
             ax.text(0.02, 0.02, "\u25bc: equal to the reference (drawn at the floor)",
                     transform=ax.transAxes, fontsize=7, color="0.3")
         if front:
+            # Named in the title, not in a legend: a legend inside the axes can cover the
+            # points' labels (matplotlib places it without regard to the annotations).
             ax.step([costs[k] for k in front], [max(errs[k], floor) for k in front], where="post",
-                    color="C3", lw=1.2, label="Pareto front")
-            ax.legend(fontsize=7)
-        # Costs within a factor 10 of each other (a sweep of one knob) on a linear axis: a log
-        # axis there has no decade to label and labels its minor ticks, which overlap.
-        if costs and max(costs) < 10.0 * min(costs):
+                    color="C3", lw=1.2)
+        if linear:
             ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter(useOffset=False))
         else:
             ax.set_xscale("log")
@@ -567,7 +575,8 @@ def speed_accuracy(runs, labels, measures, reference, ref_values, out):
         ax.set_xlabel("wall time (s)")
         ax.set_ylabel(f"error of {column[m]} relative to the reference's rise" if m != column[m]
                       else f"relative error of {m}")
-        ax.set_title(f"{m}\nreference: {ref_names[m]}", fontsize=8)
+        front_note = "\nred, stepped: the Pareto front" if front else ""
+        ax.set_title(f"{m}\nreference: {ref_names[m]}{front_note}", fontsize=8)
         ax.grid(alpha=0.3, which="both")
     save(fig, out, "speed_accuracy.png")
     path = os.path.join(out, "speed_accuracy.csv")

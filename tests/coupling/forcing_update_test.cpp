@@ -5,15 +5,22 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
+#include <string>
 #include <vector>
+
+#include <toml++/toml.h>
 
 #include "../engine/scene_support.hpp"
 #include "engine/engine.hpp"
+#include "io/case_config.hpp"
 
 namespace bedsim::dem {
 namespace {
 
 constexpr int kSubsteps = 5;     // DEM steps per coupling step (the paper's cases)
+constexpr int kEveryStep = 0;    // dem.forcing_hold_steps: coupling.forcing_update = "dem-step"
+constexpr int kHeld = kSubsteps - 1;  // and "coupling-step" (the case reader sets it so)
 constexpr int kCouplings = 6;    // coupling steps per run
 constexpr double kDt = 2e-5;     // s
 constexpr double kGasT = 400.0;  // K
@@ -24,7 +31,7 @@ constexpr double kHeatCapacity = 1500.0;  // J/(kg K), the pellet's
 // 400 rad/s, so that both its slip (the drag decelerates it) and its orientation to the slip
 // (the shadow and phi_perp) change from one DEM step to the next; no gravity, no walls, no
 // neighbours.
-Engine pellet_in_still_gas(ForcingUpdate update) {
+Engine pellet_in_still_gas(int hold_steps) {
   test::SceneSpec spec;
   spec.shape = ShapeParams{0.5e-3, 0.5e-3, 1.5e-3, 8.0, 2.0};
   spec.materials[0].density = 700.0;
@@ -35,7 +42,7 @@ Engine pellet_in_still_gas(ForcingUpdate update) {
   spec.settings.heat.enabled = true;
   spec.settings.heat.particle_particle = false;
   spec.settings.heat.particle_wall = false;
-  spec.settings.forcing_update = update;
+  spec.settings.forcing_hold_steps = hold_steps;
   Engine eng = test::make_engine(spec);
   eng.add_particle(0, Vec3::Zero(), Quat::Identity(), Vec3(3.0, 0.0, 0.5), Vec3(0.0, 400.0, 0.0),
                    300.0);
@@ -90,8 +97,8 @@ Track run(Engine& eng) {
 // of their change (held, the coefficients are off by part of their 1 % for 4 of 5 steps;
 // measured: 0.3 % and 0.2 %).
 TEST(ForcingUpdate, CouplingStepHoldsBetaAndConductanceOverItsDemSteps) {
-  Engine every = pellet_in_still_gas(ForcingUpdate::EveryDemStep);
-  Engine held = pellet_in_still_gas(ForcingUpdate::EveryCouplingStep);
+  Engine every = pellet_in_still_gas(kEveryStep);
+  Engine held = pellet_in_still_gas(kHeld);
   const Track a = run(every);
   const Track b = run(held);
   ASSERT_EQ(a.beta.size(), static_cast<std::size_t>(kSubsteps * kCouplings));
@@ -115,9 +122,10 @@ TEST(ForcingUpdate, CouplingStepHoldsBetaAndConductanceOverItsDemSteps) {
   EXPECT_LT(a.momentum_error, 1e-11);
   EXPECT_LT(b.momentum_error, 1e-11);
   // The heat in kelvin of the pellet: its temperatures near 300 K carry some 3e-14 K of
-  // round-off a step, against a rise of several 1e-3 K a coupling step.
-  EXPECT_LT(a.heat_error, 1e-11);
-  EXPECT_LT(b.heat_error, 1e-11);
+  // round-off a step (1.5e-13 K over a coupling step's 5; measured 9e-14 K), against a rise of
+  // several 1e-3 K a coupling step.
+  EXPECT_LT(a.heat_error, 1e-12);
+  EXPECT_LT(b.heat_error, 1e-12);
   EXPECT_GT(b.heat_rise, 1e-4);
   const double dv = Vec3(3.0, 0.0, 0.5).norm() - a.speed.back();
   EXPECT_GT(dv, 0.0);
@@ -133,8 +141,8 @@ TEST(ForcingUpdate, CouplingStepHoldsBetaAndConductanceOverItsDemSteps) {
 // coefficients need (the pellet's beta, h A, buoyancy and the exchange's elapsed time) is in
 // the state, as a checkpoint's resume needs.
 TEST(ForcingUpdate, HeldCoefficientsResumeBitIdenticalFromAStateMidCouplingStep) {
-  Engine uninterrupted = pellet_in_still_gas(ForcingUpdate::EveryCouplingStep);
-  Engine first = pellet_in_still_gas(ForcingUpdate::EveryCouplingStep);
+  Engine uninterrupted = pellet_in_still_gas(kHeld);
+  Engine first = pellet_in_still_gas(kHeld);
   uninterrupted.exchange().reset(1);
   first.exchange().reset(1);
   for (int s = 0; s < 2; ++s) {
@@ -143,7 +151,7 @@ TEST(ForcingUpdate, HeldCoefficientsResumeBitIdenticalFromAStateMidCouplingStep)
   }
   Engine::State state;
   first.save_state(state);
-  Engine resumed = pellet_in_still_gas(ForcingUpdate::EveryCouplingStep);
+  Engine resumed = pellet_in_still_gas(kHeld);
   resumed.load_state(state);
   for (int s = 2; s < kSubsteps; ++s) {
     uninterrupted.step();
@@ -160,6 +168,59 @@ TEST(ForcingUpdate, HeldCoefficientsResumeBitIdenticalFromAStateMidCouplingStep)
   }
   EXPECT_EQ(u.temperature[0], r.temperature[0]);
   EXPECT_EQ(uninterrupted.exchange().hA_Tp[0], resumed.exchange().hA_Tp[0]);
+}
+
+// Scenario: an engine stepped without resets of the exchange (a benchmark, a test, a driver
+// that never receives the gas) does not keep its first coefficients: it evaluates them afresh
+// every kSubsteps steps, at the steps a coupling step's first would be, and holds them between,
+// where the per-step run's change (above: 1 % within a coupling step) shows it would see them
+// move. The first evaluation of each block is the per-step run's at the same state only up to
+// the differences the holds made before it, so each block is checked against its own start.
+TEST(ForcingUpdate, AnEngineSteppedWithoutResetsEvaluatesAfreshEveryHoldPlusOneSteps) {
+  Engine held = pellet_in_still_gas(kHeld);
+  held.exchange().reset(1);
+  std::vector<double> beta, hA;
+  for (int s = 0; s < 3 * kSubsteps; ++s) {
+    held.step();
+    beta.push_back(held.particles().beta[0]);
+    hA.push_back(held.particles().hA[0]);
+  }
+  for (int block = 0; block < 3; ++block) {
+    const std::size_t first = static_cast<std::size_t>(block * kSubsteps);
+    for (int s = 1; s < kSubsteps; ++s) {
+      EXPECT_EQ(beta[first + s], beta[first]) << "block " << block << ", step " << s;
+      EXPECT_EQ(hA[first + s], hA[first]) << "block " << block << ", step " << s;
+    }
+    if (block > 0) {
+      // Evaluated afresh: the tumbling pellet's coefficients have moved since the last block.
+      EXPECT_GT(std::abs(beta[first] / beta[first - kSubsteps] - 1.0), 1e-4) << "block " << block;
+      EXPECT_GT(std::abs(hA[first] / hA[first - kSubsteps] - 1.0), 1e-4) << "block " << block;
+    }
+  }
+}
+
+// Scenario: the case key. Expectations: "coupling-step" holds the coefficients over the coupling
+// step's DEM steps less one (dt_cfd / dt = 5: 4; = 1: none), "dem-step" and no key hold none,
+// and another word is an error naming the file, the key and the choices.
+TEST(ForcingUpdate, TheCaseKeySetsTheHoldFromTheCouplingStep) {
+  auto hold = [](const std::string& coupling) {
+    const std::string text = test::case_text("", "", "[coupling]\n" + coupling);
+    return read_dem_case(toml::parse(text), "pins.toml", std::make_shared<config::Consumed>())
+        .settings.forcing_hold_steps;
+  };
+  EXPECT_EQ(hold("dt_cfd = 1e-4\nforcing_update = \"coupling-step\"\n"), 4);
+  EXPECT_EQ(hold("dt_cfd = 2e-5\nforcing_update = \"coupling-step\"\n"), 0);
+  EXPECT_EQ(hold("dt_cfd = 1e-4\nforcing_update = \"dem-step\"\n"), 0);
+  EXPECT_EQ(hold("dt_cfd = 1e-4\n"), 0);
+  try {
+    hold("dt_cfd = 1e-4\nforcing_update = \"sometimes\"\n");
+    ADD_FAILURE() << "an unknown forcing_update was accepted";
+  } catch (const config::CaseError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("pins.toml"), std::string::npos) << what;
+    EXPECT_NE(what.find("coupling.forcing_update"), std::string::npos) << what;
+    EXPECT_NE(what.find("coupling-step"), std::string::npos) << what;
+  }
 }
 
 }  // namespace

@@ -380,33 +380,6 @@ TEST(MultiSphere, ClumpsStartFromASuperEllipsoidBed) {
 
 toml::table parse(const std::string& text) { return toml::parse(text); }
 
-std::string case_text(const std::string& extra_type_keys, const std::string& second_type = "") {
-  return R"(
-[materials.steel]
-density = 7874.0
-youngs_modulus = 194.02e9
-poisson_ratio = 0.3
-heat_capacity = 500.0
-conductivity = 16.3
-[particles.pins]
-material = "steel"
-a = 1e-3
-b = 1e-3
-c = 3e-3
-s1 = 20.0
-)" + extra_type_keys + second_type + R"(
-[dem]
-dt = 2e-5
-domain_lo = [0.0, 0.0, 0.0]
-domain_hi = [0.05, 0.05, 0.3]
-[dem.particle_particle]
-k_n = 7000.0
-k_t = 2000.0
-restitution = 0.9
-friction = 0.3
-)";
-}
-
 std::string case_error(const std::string& text) {
   try {
     read_dem_case(parse(text), "clump.toml", std::make_shared<config::Consumed>());
@@ -420,23 +393,23 @@ std::string case_error(const std::string& text) {
 // the clump; without `spheres`, with spheres = 0, with `spheres` on a super-ellipsoid, and
 // with two types of different models: errors naming the file and the key.
 TEST(MultiSphere, CaseKeysAndTheirErrors) {
-  const DemCase c = read_dem_case(parse(case_text("contact_model = \"multisphere\"\nspheres = 5\n")),
+  const DemCase c = read_dem_case(parse(test::case_text("contact_model = \"multisphere\"\nspheres = 5\n")),
                                   "clump.toml", std::make_shared<config::Consumed>());
   ASSERT_EQ(c.types.size(), 1u);
   EXPECT_EQ(c.types[0].clump.count, 5);
   EXPECT_DOUBLE_EQ(c.types[0].clump.radius, 1e-3);
 
-  std::string e = case_error(case_text("contact_model = \"multisphere\"\n"));
+  std::string e = case_error(test::case_text("contact_model = \"multisphere\"\n"));
   EXPECT_NE(e.find("clump.toml"), std::string::npos) << e;
   EXPECT_NE(e.find("particles.pins.spheres"), std::string::npos) << e;
-  e = case_error(case_text("contact_model = \"multisphere\"\nspheres = 0\n"));
+  e = case_error(test::case_text("contact_model = \"multisphere\"\nspheres = 0\n"));
   EXPECT_NE(e.find("particles.pins.spheres"), std::string::npos) << e;
   EXPECT_NE(e.find("expected 1 to"), std::string::npos) << e;
-  e = case_error(case_text("spheres = 3\n"));
+  e = case_error(test::case_text("spheres = 3\n"));
   EXPECT_NE(e.find("particles.pins.spheres"), std::string::npos) << e;
-  e = case_error(case_text("contact_model = \"glued\"\n"));
+  e = case_error(test::case_text("contact_model = \"glued\"\n"));
   EXPECT_NE(e.find("particles.pins.contact_model"), std::string::npos) << e;
-  e = case_error(case_text("contact_model = \"multisphere\"\nspheres = 3\n",
+  e = case_error(test::case_text("contact_model = \"multisphere\"\nspheres = 3\n",
                            "[particles.rods]\nmaterial = \"steel\"\na = 1e-3\nb = 1e-3\nc = 3e-3\n"));
   EXPECT_NE(e.find("contact_model"), std::string::npos) << e;
   EXPECT_NE(e.find("not modelled"), std::string::npos) << e;

@@ -1,12 +1,44 @@
 // Test support: small DEM scenes built in code (no case file).
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "engine/engine.hpp"
 #include "engine/insertion.hpp"
 
 namespace bedsim::dem::test {
+
+/// A case file's text with one type of the paper's steel cylinders ("pins"; extra_type_keys
+/// are added to its table, second_type after it) and the [dem] table of a small box, for the
+/// tests of the case reader's keys; `tail` is appended (further tables).
+inline std::string case_text(const std::string& extra_type_keys, const std::string& second_type = "",
+                             const std::string& tail = "") {
+  return R"(
+[materials.steel]
+density = 7874.0
+youngs_modulus = 194.02e9
+poisson_ratio = 0.3
+heat_capacity = 500.0
+conductivity = 16.3
+[particles.pins]
+material = "steel"
+a = 1e-3
+b = 1e-3
+c = 3e-3
+s1 = 20.0
+)" + extra_type_keys + second_type + R"(
+[dem]
+dt = 2e-5
+domain_lo = [0.0, 0.0, 0.0]
+domain_hi = [0.05, 0.05, 0.3]
+[dem.particle_particle]
+k_n = 7000.0
+k_t = 2000.0
+restitution = 0.9
+friction = 0.3
+)" + tail;
+}
 
 inline Material steel() {
   Material m;
