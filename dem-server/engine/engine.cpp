@@ -997,7 +997,8 @@ void Engine::fluid_forcing(std::size_t i, Vec3& F, double& q_conv) {
   if (settings_.forcing_hold_steps > 0 &&
       std::llround(exchange_.elapsed / settings_.dt) % (settings_.forcing_hold_steps + 1) != 0) {
     // Past the coupling step's first DEM step: its beta, buoyancy and h A, held (the exchange
-    // was reset when the gas's fields came, and elapsed counts the steps since).
+    // was reset when the gas's fields came, and elapsed counts the steps since; without a
+    // reset, every (hold + 1)-th step evaluates them afresh).
     const double beta = p_.beta[i];
     F += beta * (fluid_.velocity[i] - p_.v[i]) + p_.buoyancy[i];
     p_.beta_v[i] = beta * p_.v[i];

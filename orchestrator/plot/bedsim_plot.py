@@ -270,7 +270,9 @@ def profiles(runs, labels, times, out):
             w = csv.writer(f, lineterminator="\n")
             w.writerow(["run", "time", lo, hi, "particles", "T_mean"])
             for row in rows:
-                w.writerow(row[:2] + [f"{row[2]:.6g}", f"{row[3]:.6g}", row[4],
+                # The snapshot's time to 10 digits: in full, a sum of output intervals reads
+                # 15.000000000000002.
+                w.writerow([row[0], f"{row[1]:.10g}", f"{row[2]:.6g}", f"{row[3]:.6g}", row[4],
                                       "" if math.isnan(row[5]) else f"{row[5]:.6f}"])
         print(f"bedsim plot: wrote {path}")
 
