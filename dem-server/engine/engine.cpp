@@ -712,6 +712,7 @@ void Engine::particle_pass() {
   const std::size_t n_walls = walls_.size();
   const auto& rev = list_.reverse_pairs();
   const Vec3 g = settings_.gravity;
+  const bool held = forcing_held();
   std::uint64_t wall_contacts = 0;
 #pragma omp parallel for schedule(static) reduction(+ : wall_contacts) if (n >= kParallelParticles)
   for (std::size_t i = 0; i < n; ++i) {
@@ -719,7 +720,7 @@ void Engine::particle_pass() {
     Vec3 F = t.mass * g;
     Vec3 T = Vec3::Zero();
     double q_pp = 0.0, q_wall = 0.0, q_conv = 0.0;
-    if (fluid_.active) fluid_forcing(i, F, q_conv);
+    if (fluid_.active) fluid_forcing(i, held, F, q_conv);
     for (std::uint32_t p = list_.begin(i); p < list_.end(i); ++p) {
       if (!pair_touching_[p]) continue;
       const PairResult& pr = pair_result_[p];
@@ -982,7 +983,7 @@ bool Engine::clump_pair(std::size_t i, std::size_t j, std::size_t p, double dt, 
   return true;
 }
 
-void Engine::fluid_forcing(std::size_t i, Vec3& F, double& q_conv) {
+void Engine::fluid_forcing(std::size_t i, bool held, Vec3& F, double& q_conv) {
   if (!(fluid_.density[i] > 0.0)) {
     // No gas at the particle: none of its sub-particles lies in a fluid cell (the sliver
     // between a faceted mesh and a curved wall, say; the coupler counts them,
@@ -994,11 +995,8 @@ void Engine::fluid_forcing(std::size_t i, Vec3& F, double& q_conv) {
     return;
   }
   const bool convection = settings_.heat.enabled && settings_.heat.convection;
-  if (settings_.forcing_hold_steps > 0 &&
-      std::llround(exchange_.elapsed / settings_.dt) % (settings_.forcing_hold_steps + 1) != 0) {
-    // Past the coupling step's first DEM step: its beta, buoyancy and h A, held (the exchange
-    // was reset when the gas's fields came, and elapsed counts the steps since; without a
-    // reset, every (hold + 1)-th step evaluates them afresh).
+  if (held) {
+    // Past the coupling step's first DEM step: its beta, buoyancy and h A (forcing_held()).
     const double beta = p_.beta[i];
     F += beta * (fluid_.velocity[i] - p_.v[i]) + p_.buoyancy[i];
     p_.beta_v[i] = beta * p_.v[i];
@@ -1382,6 +1380,7 @@ void Engine::frozen_rates() {
     }
   }
   double rate_max = 0.0;
+  const bool held = forcing_held();
 #pragma omp parallel for schedule(static) reduction(max : rate_max) if (parallel)
   for (std::size_t i = 0; i < n; ++i) {
     double q_pp = 0.0, q_wall = 0.0, q_conv = 0.0, g_sum = 0.0;
@@ -1403,7 +1402,7 @@ void Engine::frozen_rates() {
       g_sum += G;
     }
     Vec3 F = Vec3::Zero();  // the particle does not move: its forces are not needed
-    if (fluid_.active) fluid_forcing(i, F, q_conv);
+    if (fluid_.active) fluid_forcing(i, held, F, q_conv);
     if (!heat) q_pp = q_wall = q_conv = 0.0;
     p_.F[i].setZero();
     p_.T[i].setZero();

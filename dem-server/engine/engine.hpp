@@ -18,6 +18,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -332,7 +333,17 @@ class Engine {
   /// [out] gap: a certified lower bound on their distance when not touching (m).
   bool clump_pair(std::size_t i, std::size_t j, std::size_t p, double dt, PairResult& pr,
                   std::vector<SubSpring>& scratch, double& gap, std::uint64_t& tests);
-  void fluid_forcing(std::size_t i, Vec3& F, double& Q_conv);
+  /// The gas's drag, buoyancy and convection on particle i, added to F and Q_conv; held:
+  /// reuse the particle's beta, buoyancy and h A of the step that evaluated them
+  /// (forcing_held()).
+  void fluid_forcing(std::size_t i, bool held, Vec3& F, double& Q_conv);
+  /// Whether this DEM step holds the gas's coefficients (DemSettings::forcing_hold_steps): all
+  /// but every (hold + 1)-th step since the exchange's last reset. Once per step, not per
+  /// particle.
+  bool forcing_held() const {
+    return settings_.forcing_hold_steps > 0 &&
+           std::llround(exchange_.elapsed / settings_.dt) % (settings_.forcing_hold_steps + 1) != 0;
+  }
   /// Heat rates of the frozen network at the current temperatures (sets q_*, hA, beta).
   void frozen_rates();
   /// Advances particle i's temperature over dt with its heat rate q_total: explicit Euler

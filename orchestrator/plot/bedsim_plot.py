@@ -273,7 +273,7 @@ def profiles(runs, labels, times, out):
                 # The snapshot's time to 10 digits: in full, a sum of output intervals reads
                 # 15.000000000000002.
                 w.writerow([row[0], f"{row[1]:.10g}", f"{row[2]:.6g}", f"{row[3]:.6g}", row[4],
-                                      "" if math.isnan(row[5]) else f"{row[5]:.6f}"])
+                            "" if math.isnan(row[5]) else f"{row[5]:.6f}"])
         print(f"bedsim plot: wrote {path}")
 
 
@@ -548,9 +548,9 @@ def speed_accuracy(runs, labels, measures, reference, ref_values, out):
         fronts[m] = {pts[k]["label"] for k in front}
         # Costs within a factor 10 of each other (a sweep of one knob) on a linear axis: a log
         # axis there has no decade to label and labels its minor ticks, which overlap.
-        linear = bool(costs) and max(costs) < 10.0 * min(costs)
-        middle = (0.5 * (min(costs) + max(costs)) if linear
-                  else math.sqrt(min(costs) * max(costs))) if costs else 0.0
+        lo_cost, hi_cost = (min(costs), max(costs)) if costs else (1.0, 1.0)
+        linear = bool(costs) and hi_cost < 10.0 * lo_cost
+        middle = 0.5 * (lo_cost + hi_cost) if linear else math.sqrt(lo_cost * hi_cost)
         for k, r in enumerate(pts):
             on = k in front
             ax.scatter([costs[k]], [max(errs[k], floor)], s=60 if on else 28,

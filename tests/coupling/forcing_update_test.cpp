@@ -204,7 +204,7 @@ TEST(ForcingUpdate, AnEngineSteppedWithoutResetsEvaluatesAfreshEveryHoldPlusOneS
 // and another word is an error naming the file, the key and the choices.
 TEST(ForcingUpdate, TheCaseKeySetsTheHoldFromTheCouplingStep) {
   auto hold = [](const std::string& coupling) {
-    const std::string text = test::case_text("", "", "[coupling]\n" + coupling);
+    const std::string text = test::case_text("", "[coupling]\n" + coupling);
     return read_dem_case(toml::parse(text), "pins.toml", std::make_shared<config::Consumed>())
         .settings.forcing_hold_steps;
   };

@@ -1,4 +1,4 @@
-// Test support: small DEM scenes built in code (no case file).
+// Test support: small DEM scenes built in code, and the text of a small case file.
 #pragma once
 
 #include <string>
@@ -10,10 +10,9 @@
 namespace bedsim::dem::test {
 
 /// A case file's text with one type of the paper's steel cylinders ("pins"; extra_type_keys
-/// are added to its table, second_type after it) and the [dem] table of a small box, for the
-/// tests of the case reader's keys; `tail` is appended (further tables).
-inline std::string case_text(const std::string& extra_type_keys, const std::string& second_type = "",
-                             const std::string& tail = "") {
+/// are added to its table, `more` after it: other tables) and the [dem] table of a small box,
+/// for the tests of the case reader's keys.
+inline std::string case_text(const std::string& extra_type_keys, const std::string& more = "") {
   return R"(
 [materials.steel]
 density = 7874.0
@@ -27,7 +26,7 @@ a = 1e-3
 b = 1e-3
 c = 3e-3
 s1 = 20.0
-)" + extra_type_keys + second_type + R"(
+)" + extra_type_keys + more + R"(
 [dem]
 dt = 2e-5
 domain_lo = [0.0, 0.0, 0.0]
@@ -37,7 +36,7 @@ k_n = 7000.0
 k_t = 2000.0
 restitution = 0.9
 friction = 0.3
-)" + tail;
+)";
 }
 
 inline Material steel() {
