@@ -283,11 +283,14 @@ constexpr double kGapShare = 0.999;
 // The pair pass asks for the records of the pair this many places ahead (prefetch_record):
 // in a bed whose pair records outgrow the caches (108,000 particles: 450 MB) the pass waited
 // on them, and the writes of its results on a read of their lines first (docs/performance.md,
-// "Pair records fetched ahead"). 4 to 16 time alike. Where the records and results of all
-// pairs take less than kFetchAheadBytes they stay in the caches, and the hints' instructions
-// only cost (4-8 % of the cheap sphere pairs' step of the peer benchmark, 3000 spheres, 1
-// thread); the 3000-cylinder fixed bed (16 MB) gains nothing, its 12,000-cylinder tiling
-// (65 MB) 1.2x.
+// "Pair records fetched ahead"). 4 to 16 time alike. Where every pair is two spheres (a few
+// nanoseconds each) and the records and results of all pairs take less than kFetchAheadBytes,
+// the hints' instructions only cost where the records stay in the caches (4-8 % of the peer
+// benchmark's step, 3000 spheres, 1 thread). Pairs that go to the narrow phase take them
+// always: what stays in the caches is the machine's, not the bed's (the 3000-cylinder fixed
+// bed's 16 MB gained nothing on one VM and 1.07-1.09x on 2 threads, 1.31x on 1, on another,
+// where the pass waited on each pair's clearance: "Pair records fetched ahead wherever pairs
+// are solved").
 constexpr std::uint32_t kFetchAhead = 8;
 constexpr std::size_t kFetchAheadBytes = std::size_t{32} << 20;
 // A hint to bring every cache line of `record` into the cache for writing (no effect on any
@@ -446,7 +449,10 @@ void Engine::pair_pass() {
   const bool conduct = heat.enabled && heat.particle_particle;
   const auto& second = list_.second();
   const std::size_t pairs = list_.pair_count();
-  const bool fetch_ahead = pairs * (sizeof(PairState) + sizeof(PairResult)) > kFetchAheadBytes;
+  bool solved = clumps_;  // some pairs go to the narrow phase (or the clumps' sphere pairs)
+  for (const ParticleType& t : types_) solved = solved || !t.sphere;
+  const bool fetch_ahead =
+      solved || pairs * (sizeof(PairState) + sizeof(PairResult)) > kFetchAheadBytes;
   std::uint64_t box_tests = 0, narrow_calls = 0, contacts = 0;
   const std::size_t threads = static_cast<std::size_t>(omp_get_max_threads());
   if (thread_stats_.size() < threads) thread_stats_.resize(threads);
@@ -721,23 +727,40 @@ void Engine::particle_pass() {
     Vec3 T = Vec3::Zero();
     double q_pp = 0.0, q_wall = 0.0, q_conv = 0.0;
     if (fluid_.active) fluid_forcing(i, held, F, q_conv);
+    // The pairs' sums component by component, in the order and with the products of Eigen's
+    // `-=`, `+=` and `cross` (the same bits): written as 3-vectors, the compiler stored two
+    // components of each sum and loaded them back as one packed pair, a load the store buffer
+    // cannot forward (38 % of the pass's own samples on the settled fixed bed: docs/
+    // performance.md, "Pair records fetched ahead wherever pairs are solved").
+    const Vec3& x = p_.x[i];
+    double f0 = F[0], f1 = F[1], f2 = F[2], t0 = 0.0, t1 = 0.0, t2 = 0.0;
+    // s = -1 on the pair's first member, +1 on its second (-1 * y is exactly -y, and x + -y
+    // is x - y: the same bits as the vectors' -= and +=).
+    const auto add = [&](const PairResult& pr, double s) {
+      const Vec3& f = pr.force;
+      const double r0 = pr.point[0] - x[0], r1 = pr.point[1] - x[1], r2 = pr.point[2] - x[2];
+      f0 += s * f[0];
+      f1 += s * f[1];
+      f2 += s * f[2];
+      t0 += s * (r1 * f[2] - r2 * f[1]);
+      t1 += s * (r2 * f[0] - r0 * f[2]);
+      t2 += s * (r0 * f[1] - r1 * f[0]);
+      if (clumps_) {
+        t0 += s * pr.couple[0];
+        t1 += s * pr.couple[1];
+        t2 += s * pr.couple[2];
+      }
+      q_pp -= s * pr.heat;
+    };
     for (std::uint32_t p = list_.begin(i); p < list_.end(i); ++p) {
-      if (!pair_touching_[p]) continue;
-      const PairResult& pr = pair_result_[p];
-      F -= pr.force;
-      T -= (pr.point - p_.x[i]).cross(pr.force);
-      if (clumps_) T -= pr.couple;
-      q_pp += pr.heat;
+      if (pair_touching_[p]) add(pair_result_[p], -1.0);
     }
     for (std::uint32_t k = list_.rbegin(i); k < list_.rend(i); ++k) {
       const std::uint32_t p = rev[k];
-      if (!pair_touching_[p]) continue;
-      const PairResult& pr = pair_result_[p];
-      F += pr.force;
-      T += (pr.point - p_.x[i]).cross(pr.force);
-      if (clumps_) T += pr.couple;
-      q_pp -= pr.heat;
+      if (pair_touching_[p]) add(pair_result_[p], 1.0);
     }
+    F = Vec3(f0, f1, f2);
+    T = Vec3(t0, t1, t2);
     // Walls: skipped while the particle's wall clearance (the least gap to any wall when it
     // was measured, less its sweeps since) is positive, as the pairs' (nothing touches: no
     // force, no heat, no state to change).
