@@ -293,6 +293,41 @@ constexpr double kGapShare = 0.999;
 // are solved").
 constexpr std::uint32_t kFetchAhead = 8;
 constexpr std::size_t kFetchAheadBytes = std::size_t{32} << 20;
+// A particle's force, torque and heat summed over its touching pairs, component by component,
+// with the products and differences of Eigen's `cross`, `-=` and `+=` in their order (the same
+// bits): written on 3-vectors, the compiler stored two components of each sum and loaded them
+// back as one packed pair, a load the store buffer cannot forward (38 % of the particle pass's
+// own samples on the settled fixed bed). The pair pass adds the pairs that list the particle
+// first as it finishes each, while their results are in the cache (read back by the particle
+// pass they were half of that pass's time in the fluidizing bed), the particle pass the pairs
+// that list it second: the order of the sums as before (docs/performance.md, "Pair records
+// fetched ahead wherever pairs are solved").
+struct PairSums {
+  double f0, f1, f2, t0, t1, t2, q;
+  PairSums(const Vec3& F, const Vec3& T, double q_pp)
+      : f0(F[0]), f1(F[1]), f2(F[2]), t0(T[0]), t1(T[1]), t2(T[2]), q(q_pp) {}
+  // s = -1 on the pair's first member, +1 on its second (-1 * y is exactly -y, and x + -y is
+  // x - y); x: the member's centre; couple: the clumps' couples are in the results.
+  template <class Result>
+  void add(const Result& pr, const Vec3& x, double s, bool couple) {
+    const Vec3& f = pr.force;
+    const double r0 = pr.point[0] - x[0], r1 = pr.point[1] - x[1], r2 = pr.point[2] - x[2];
+    f0 += s * f[0];
+    f1 += s * f[1];
+    f2 += s * f[2];
+    t0 += s * (r1 * f[2] - r2 * f[1]);
+    t1 += s * (r2 * f[0] - r0 * f[2]);
+    t2 += s * (r0 * f[1] - r1 * f[0]);
+    if (couple) {
+      t0 += s * pr.couple[0];
+      t1 += s * pr.couple[1];
+      t2 += s * pr.couple[2];
+    }
+    q -= s * pr.heat;
+  }
+  Vec3 force() const { return Vec3(f0, f1, f2); }
+  Vec3 torque() const { return Vec3(t0, t1, t2); }
+};
 // A hint to bring every cache line of `record` into the cache for writing (no effect on any
 // result).
 template <class T>
@@ -406,8 +441,9 @@ std::string describe_times(const EngineCounters& k) {
   const double total = k.seconds_pairs + k.seconds_particles + k.seconds_list + k.seconds_integration;
   const auto share = [total](double x) { return total > 0.0 ? 100.0 * x / total : 0.0; };
   return fmt::format(
-      "DEM steps {:.1f} s: pairs (box tests, contact solver, forces) {:.1f} %, particle pass "
-      "(sums, walls, fluid forcing) {:.1f} %, list rebuilds {:.1f} % ({} builds), integration "
+      "DEM steps {:.1f} s: pairs (box tests, contact solver, forces, gravity and fluid "
+      "forcing) {:.1f} %, particle pass (second-listed pairs' sums, walls) {:.1f} %, list "
+      "rebuilds {:.1f} % ({} builds), integration "
       "{:.1f} %",
       total, share(k.seconds_pairs), share(k.seconds_particles), share(k.seconds_list),
       k.list_builds, share(k.seconds_integration));
@@ -447,6 +483,8 @@ void Engine::pair_pass() {
   const NarrowPhaseOptions& opt = settings_.narrow_phase;
   const HeatSettings& heat = settings_.heat;
   const bool conduct = heat.enabled && heat.particle_particle;
+  const Vec3 g = settings_.gravity;
+  const bool held = forcing_held();
   const auto& second = list_.second();
   const std::size_t pairs = list_.pair_count();
   bool solved = clumps_;  // some pairs go to the narrow phase (or the clumps' sphere pairs)
@@ -483,6 +521,12 @@ void Engine::pair_pass() {
     for (std::size_t i = lo; i < hi; ++i) {
       const ParticleType& ti = types_[p_.type[i]];
       const Pose pose_i{p_.x[i], p_.R[i]};
+      // The particle's own forces and its first-listed pairs' (PairSums); the particle pass
+      // adds the rest.
+      Vec3 F_own = ti.mass * g;
+      double q_conv = 0.0;
+      if (fluid_.active) fluid_forcing(i, held, F_own, q_conv);
+      PairSums sums(F_own, Vec3::Zero(), 0.0);
       for (std::uint32_t p = list_.begin(i); p < list_.end(i); ++p) {
         const std::uint32_t j = second[p];
         if (fetch_ahead && p + kFetchAhead < pairs) {
@@ -538,6 +582,7 @@ void Engine::pair_pass() {
           }
           ps.touching = 1;
           pair_touching_[p] = 1;
+          sums.add(pr, p_.x[i], -1.0, true);
           continue;
         }
         if (ti.sphere && tj.sphere) {
@@ -603,7 +648,12 @@ void Engine::pair_pass() {
         }
         ps.touching = 1;
         pair_touching_[p] = 1;
+        sums.add(pr, p_.x[i], -1.0, false);
       }
+      p_.F[i] = sums.force();
+      p_.T[i] = sums.torque();
+      p_.q_pp[i] = sums.q;
+      p_.q_conv[i] = q_conv;
     }
     if (planned) split_busy_[t] = omp_get_wtime() - start;
     thread_stats_[t].add(stats);
@@ -717,50 +767,19 @@ void Engine::particle_pass() {
   const std::size_t n = size();
   const std::size_t n_walls = walls_.size();
   const auto& rev = list_.reverse_pairs();
-  const Vec3 g = settings_.gravity;
-  const bool held = forcing_held();
   std::uint64_t wall_contacts = 0;
 #pragma omp parallel for schedule(static) reduction(+ : wall_contacts) if (n >= kParallelParticles)
   for (std::size_t i = 0; i < n; ++i) {
-    const ParticleType& t = types_[p_.type[i]];
-    Vec3 F = t.mass * g;
-    Vec3 T = Vec3::Zero();
-    double q_pp = 0.0, q_wall = 0.0, q_conv = 0.0;
-    if (fluid_.active) fluid_forcing(i, held, F, q_conv);
-    // The pairs' sums component by component, in the order and with the products of Eigen's
-    // `-=`, `+=` and `cross` (the same bits): written as 3-vectors, the compiler stored two
-    // components of each sum and loaded them back as one packed pair, a load the store buffer
-    // cannot forward (38 % of the pass's own samples on the settled fixed bed: docs/
-    // performance.md, "Pair records fetched ahead wherever pairs are solved").
-    const Vec3& x = p_.x[i];
-    double f0 = F[0], f1 = F[1], f2 = F[2], t0 = 0.0, t1 = 0.0, t2 = 0.0;
-    // s = -1 on the pair's first member, +1 on its second (-1 * y is exactly -y, and x + -y
-    // is x - y: the same bits as the vectors' -= and +=).
-    const auto add = [&](const PairResult& pr, double s) {
-      const Vec3& f = pr.force;
-      const double r0 = pr.point[0] - x[0], r1 = pr.point[1] - x[1], r2 = pr.point[2] - x[2];
-      f0 += s * f[0];
-      f1 += s * f[1];
-      f2 += s * f[2];
-      t0 += s * (r1 * f[2] - r2 * f[1]);
-      t1 += s * (r2 * f[0] - r0 * f[2]);
-      t2 += s * (r0 * f[1] - r1 * f[0]);
-      if (clumps_) {
-        t0 += s * pr.couple[0];
-        t1 += s * pr.couple[1];
-        t2 += s * pr.couple[2];
-      }
-      q_pp -= s * pr.heat;
-    };
-    for (std::uint32_t p = list_.begin(i); p < list_.end(i); ++p) {
-      if (pair_touching_[p]) add(pair_result_[p], -1.0);
-    }
+    // The pair pass left the particle's own forces and its first-listed pairs' sums.
+    PairSums sums(p_.F[i], p_.T[i], p_.q_pp[i]);
     for (std::uint32_t k = list_.rbegin(i); k < list_.rend(i); ++k) {
       const std::uint32_t p = rev[k];
-      if (pair_touching_[p]) add(pair_result_[p], 1.0);
+      if (pair_touching_[p]) sums.add(pair_result_[p], p_.x[i], 1.0, clumps_);
     }
-    F = Vec3(f0, f1, f2);
-    T = Vec3(t0, t1, t2);
+    Vec3 F = sums.force();
+    Vec3 T = sums.torque();
+    const double q_pp = sums.q, q_conv = p_.q_conv[i];
+    double q_wall = 0.0;
     // Walls: skipped while the particle's wall clearance (the least gap to any wall when it
     // was measured, less its sweeps since) is positive, as the pairs' (nothing touches: no
     // force, no heat, no state to change).

@@ -130,8 +130,8 @@ struct EngineCounters {
   // Wall time spent per phase, cumulative, s (for the benchmarks' breakdown).
   double seconds_integration = 0.0;   // kicks, drift, temperature update
   double seconds_list = 0.0;          // Verlet list rebuilds (grid binning, pair search)
-  double seconds_pairs = 0.0;         // pair pass: box tests, narrow phase, contact forces
-  double seconds_particles = 0.0;     // particle pass: sums, walls, fluid forcing
+  double seconds_pairs = 0.0;         // pair pass: box tests, narrow phase, contact forces, own forces
+  double seconds_particles = 0.0;     // particle pass: the second-listed pairs' sums, walls
 };
 
 /// One line for a log: the wall time of the counted DEM steps and its shares (pairs, particle

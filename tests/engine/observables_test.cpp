@@ -163,7 +163,7 @@ TEST(DescribeTimes, GivesTheTotalAndEachPhasesShare) {
   k.seconds_integration = 0.5;
   k.list_builds = 42;
   const std::string line = describe_times(k);
-  for (const char* part : {"DEM steps 10.0 s", "forces) 60.0 %", "fluid forcing) 20.0 %",
+  for (const char* part : {"DEM steps 10.0 s", "fluid forcing) 60.0 %", "walls) 20.0 %",
                            "list rebuilds 15.0 % (42 builds)", "integration 5.0 %"}) {
     EXPECT_NE(line.find(part), std::string::npos) << part << " not in: " << line;
   }
