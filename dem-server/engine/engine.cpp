@@ -293,6 +293,16 @@ constexpr double kGapShare = 0.999;
 // are solved").
 constexpr std::uint32_t kFetchAhead = 8;
 constexpr std::size_t kFetchAheadBytes = std::size_t{32} << 20;
+// A hint to bring every cache line of `record` into the cache for writing (no effect on any
+// result).
+template <class T>
+inline void prefetch_record(const T& record) {
+  constexpr std::size_t kCacheLine = 64;
+  const char* at = reinterpret_cast<const char*>(&record);
+  for (std::size_t b = 0; b < sizeof(T); b += kCacheLine) __builtin_prefetch(at + b, 1);
+  __builtin_prefetch(at + sizeof(T) - 1, 1);  // the last line, where the record straddles one
+}
+
 // A particle's force, torque and heat summed over its touching pairs, component by component,
 // with the products and differences of Eigen's `cross`, `-=` and `+=` in their order (the same
 // bits): written on 3-vectors, the compiler stored two components of each sum and loaded them
@@ -307,7 +317,8 @@ struct PairSums {
   PairSums(const Vec3& F, const Vec3& T, double q_pp)
       : f0(F[0]), f1(F[1]), f2(F[2]), t0(T[0]), t1(T[1]), t2(T[2]), q(q_pp) {}
   // s = -1 on the pair's first member, +1 on its second (-1 * y is exactly -y, and x + -y is
-  // x - y); x: the member's centre; couple: the clumps' couples are in the results.
+  // x - y); x: the member's centre; couple: the clumps' couples are in the results. (A
+  // template: the engine's PairResult is private to it.)
   template <class Result>
   void add(const Result& pr, const Vec3& x, double s, bool couple) {
     const Vec3& f = pr.force;
@@ -328,15 +339,6 @@ struct PairSums {
   Vec3 force() const { return Vec3(f0, f1, f2); }
   Vec3 torque() const { return Vec3(t0, t1, t2); }
 };
-// A hint to bring every cache line of `record` into the cache for writing (no effect on any
-// result).
-template <class T>
-inline void prefetch_record(const T& record) {
-  constexpr std::size_t kCacheLine = 64;
-  const char* at = reinterpret_cast<const char*>(&record);
-  for (std::size_t b = 0; b < sizeof(T); b += kCacheLine) __builtin_prefetch(at + b, 1);
-  __builtin_prefetch(at + sizeof(T) - 1, 1);  // the last line, where the record straddles one
-}
 }  // namespace
 
 void Engine::step() {
