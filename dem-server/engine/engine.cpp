@@ -780,7 +780,7 @@ void Engine::particle_pass() {
     }
     Vec3 F = sums.force();
     Vec3 T = sums.torque();
-    const double q_pp = sums.q, q_conv = p_.q_conv[i];
+    const double q_pp = sums.q;
     double q_wall = 0.0;
     // Walls: skipped while the particle's wall clearance (the least gap to any wall when it
     // was measured, less its sweeps since) is positive, as the pairs' (nothing touches: no
@@ -801,8 +801,7 @@ void Engine::particle_pass() {
     p_.T[i] = T;
     p_.q_pp[i] = q_pp;
     p_.q_wall[i] = q_wall;
-    p_.q_conv[i] = q_conv;
-    p_.q_total[i] = q_pp + q_wall + q_conv;
+    p_.q_total[i] = q_pp + q_wall + p_.q_conv[i];  // (q_conv: the pair pass's)
   }
   counters_.wall_contacts = wall_contacts;
 }
