@@ -70,13 +70,17 @@ void NeighborList::build(const std::vector<Vec3>& x, const std::vector<double>& 
     }
   }
 
-  // Two passes over particles: count, then fill; each particle's partners sorted by index.
-  offset_.assign(n + 1, 0);
-  auto visit = [&](std::size_t i, auto&& emit) {
+  // One pass: each chunk of particles lists its pairs into its own buffer (kept from build to
+  // build), each particle's partners sorted by index; then the buffers are copied in chunk
+  // order. (A count pass and a fill pass, each visiting every candidate, took a third more of
+  // a build of the fluidizing bed: docs/performance.md, "The list built in one pass".)
+  const auto visit = [&](std::size_t i, Chunk& out) {
     const std::uint32_t c = particle_cell_[i];
     const std::uint32_t cx = c % dims[0];
     const std::uint32_t cy = (c / dims[0]) % dims[1];
     const std::uint32_t cz = c / (dims[0] * dims[1]);
+    const Vec3 xi = x[i];
+    const double ri = radius[i];
     for (int dz = -1; dz <= 1; ++dz) {
       const long z = static_cast<long>(cz) + dz;
       if (z < 0 || z >= static_cast<long>(dims[2])) continue;
@@ -89,29 +93,48 @@ void NeighborList::build(const std::vector<Vec3>& x, const std::vector<double>& 
           const std::size_t cell =
               static_cast<std::size_t>(xx + static_cast<long>(dims[0]) *
                                                 (y + static_cast<long>(dims[1]) * z));
-          for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
+          // A cell's particles ascend: those up to i are skipped in one run.
+          std::uint32_t k = cell_start_[cell];
+          const std::uint32_t k_end = cell_start_[cell + 1];
+          while (k < k_end && cell_particles_[k] <= i) ++k;
+          if (k == k_end) continue;
+          if (out.j.size() < out.used + (k_end - k)) out.j.resize(2 * (out.used + (k_end - k)));
+          std::uint32_t* at = out.j.data();
+          std::size_t used = out.used;
+          for (; k < k_end; ++k) {
             const std::uint32_t j = cell_particles_[k];
-            if (j <= i) continue;
-            const double reach = radius[i] + radius[j] + skin;
-            if ((x[i] - x[j]).squaredNorm() < reach * reach) emit(j);
+            const double reach = ri + radius[j] + skin;
+            at[used] = j;  // kept only if within reach (no branch on it)
+            used += (xi - x[j]).squaredNorm() < reach * reach ? 1 : 0;
           }
+          out.used = used;
         }
       }
     }
   };
-#pragma omp parallel for schedule(dynamic, 256) if (n > 2048)
-  for (std::size_t i = 0; i < n; ++i) {
-    std::uint32_t count = 0;
-    visit(i, [&](std::uint32_t) { ++count; });
-    offset_[i + 1] = count;
+  const std::size_t chunks = (n + kChunk - 1) / kChunk;
+  if (chunks_.size() < chunks) chunks_.resize(chunks);
+  offset_.assign(n + 1, 0);
+#pragma omp parallel for schedule(dynamic, 1) if (n > 2048)
+  for (std::size_t c = 0; c < chunks; ++c) {
+    Chunk& out = chunks_[c];
+    out.used = 0;
+    const std::size_t last = std::min(n, (c + 1) * kChunk);
+    for (std::size_t i = c * kChunk; i < last; ++i) {
+      const std::size_t first = out.used;
+      visit(i, out);
+      std::sort(out.j.begin() + static_cast<std::ptrdiff_t>(first),
+                out.j.begin() + static_cast<std::ptrdiff_t>(out.used));
+      offset_[i + 1] = static_cast<std::uint32_t>(out.used - first);
+    }
   }
   for (std::size_t i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
   second_.resize(offset_[n]);
-#pragma omp parallel for schedule(dynamic, 256) if (n > 2048)
-  for (std::size_t i = 0; i < n; ++i) {
-    std::uint32_t pos = offset_[i];
-    visit(i, [&](std::uint32_t j) { second_[pos++] = j; });
-    std::sort(second_.begin() + offset_[i], second_.begin() + offset_[i + 1]);
+#pragma omp parallel for schedule(static) if (n > 2048)
+  for (std::size_t c = 0; c < chunks; ++c) {
+    const Chunk& out = chunks_[c];
+    std::copy(out.j.begin(), out.j.begin() + static_cast<std::ptrdiff_t>(out.used),
+              second_.begin() + offset_[c * kChunk]);
   }
   finish();
 }

@@ -93,6 +93,14 @@ class NeighborList {
   std::uint64_t builds_ = 0;
   // Grid scratch, kept to avoid allocation per build.
   std::vector<std::uint32_t> cell_start_, cell_particles_, particle_cell_;
+  // The partners listed by one chunk of kChunk particles in a build: j[0, used) (j's size is
+  // its room, kept from build to build).
+  struct Chunk {
+    std::vector<std::uint32_t> j;
+    std::size_t used = 0;
+  };
+  static constexpr std::size_t kChunk = 256;
+  std::vector<Chunk> chunks_;
 };
 
 /// Room for n entries in v: where it lacks it, v is emptied and reallocated with a quarter to

@@ -30,9 +30,10 @@ Cloud random_cloud(int n, unsigned seed) {
 }
 
 // Scenario: 2000 polydisperse spheres in a box (some outside the grid box), and 6000 (above
-// 2048 the list's two passes run in parallel), on one thread and on two; the list holds
-// exactly the pairs a brute-force O(N^2) search finds within r_i + r_j + skin, and its
-// indices are consistent.
+// 2048 the list's chunks of particles run in parallel), on one thread and on two; the list
+// holds exactly the pairs a brute-force O(N^2) search finds within r_i + r_j + skin, and its
+// indices are consistent. The list was built before for another cloud, of more particles and
+// denser (its chunks' buffers, kept from build to build, then hold other partners).
 TEST(NeighborList, MatchesBruteForce) {
   const int threads_before = omp_get_max_threads();
   for (const int count : {2000, 6000}) {
@@ -44,6 +45,9 @@ TEST(NeighborList, MatchesBruteForce) {
       c.x[6] = Vec3(-0.2, 0.001, 0.0);
       const double skin = 0.0005;
       NeighborList list;
+      const Cloud other = random_cloud(count + 700, 8);
+      list.build(other.x, other.r, 4.0 * skin, Vec3(0, 0, 0), Vec3(0.05, 0.05, 0.1));
+      ASSERT_GT(list.pair_count(), 0u);
       list.build(c.x, c.r, skin, Vec3(0, 0, 0), Vec3(0.05, 0.05, 0.1));
       std::set<std::pair<std::uint32_t, std::uint32_t>> expected, got;
       for (std::uint32_t i = 0; i < c.x.size(); ++i) {
