@@ -72,8 +72,8 @@ void NeighborList::build(const std::vector<Vec3>& x, const std::vector<double>& 
 
   // One pass: each chunk of particles lists its pairs into its own buffer (kept from build to
   // build), each particle's partners sorted by index; then the buffers are copied in chunk
-  // order. (A count pass and a fill pass, each visiting every candidate, took a third more of
-  // a build of the fluidizing bed: docs/performance.md, "The list built in one pass".)
+  // order. (A count pass and a fill pass, each visiting every candidate, made the fluidizing
+  // bed's rebuilds 1.34x as long: docs/performance.md, "The list built in one pass".)
   const auto visit = [&](std::size_t i, Chunk& out) {
     const std::uint32_t c = particle_cell_[i];
     const std::uint32_t cx = c % dims[0];
